@@ -1,0 +1,51 @@
+# Two entry points for a fresh clone: `make run` and `make test`.
+# Each creates/updates the project's own virtual environment (.venv) from the
+# pinned set in requirements/constraints.txt, then does its job.
+
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+CONSTRAINTS := requirements/constraints.txt
+CORE_STAMP := $(VENV)/.installed-core
+ALL_STAMP := $(VENV)/.installed-all
+
+.PHONY: run test lint format lock clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# Runtime dependencies only: what `pps-explore` needs.
+$(CORE_STAMP): pyproject.toml $(CONSTRAINTS) | $(PY)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -e .
+	touch $@
+
+# Everything: runtime, benchmark suite (torch CPU, SB3, d3rlpy) and dev tools.
+$(ALL_STAMP): pyproject.toml $(CONSTRAINTS) | $(PY)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -e '.[bench,dev]'
+	touch $@ $(CORE_STAMP)
+
+run: $(CORE_STAMP)
+	$(PY) -m pps_explore.envs
+
+test: $(ALL_STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(PY) -m pytest
+
+lint: $(ALL_STAMP)
+	$(VENV)/bin/ruff check .
+
+format: $(ALL_STAMP)
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+# Refresh the pinned set from a fresh environment resolved from pyproject's ranges.
+lock:
+	rm -rf /tmp/pps-lock-venv && $(PYTHON) -m venv /tmp/pps-lock-venv
+	/tmp/pps-lock-venv/bin/pip install --quiet 'torch==2.13.0' 'gymnasium==1.0.0' -e '.[bench,dev]'
+	{ sed -n '1,/^# Regenerate/p' $(CONSTRAINTS); /tmp/pps-lock-venv/bin/pip freeze --exclude-editable \
+	  | sed 's/^torch==\(.*\)+cpu/torch==\1/'; } > $(CONSTRAINTS).new
+	mv $(CONSTRAINTS).new $(CONSTRAINTS)
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -1,0 +1,74 @@
+"""Gymnasium registration of the paper environments and the short aliases the CLI accepts."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+NAMESPACE = "pps_explore"
+
+# alias -> (Gymnasium id, entry point, max_episode_steps)
+_ENVS: dict[str, tuple[str, str, int]] = {
+    "DoubleIntegrator": (
+        f"{NAMESPACE}/DoubleIntegrator-v0",
+        "pps_explore.envs.double_integrator:DoubleIntegratorEnv",
+        200,
+    ),
+    "PlanarArm": (
+        f"{NAMESPACE}/PlanarArm-v0",
+        "pps_explore.envs.planar_arm:PlanarArmEnv",
+        200,
+    ),
+    "Acrobot-cont": (
+        f"{NAMESPACE}/Acrobot-cont-v0",
+        "pps_explore.envs.acrobot:AcrobotContinuousEnv",
+        500,
+    ),
+    "MountainCar-cont": (
+        f"{NAMESPACE}/MountainCar-cont-v0",
+        "pps_explore.envs.mountain_car:MountainCarContinuousEnv",
+        999,
+    ),
+}
+
+ALIASES: dict[str, str] = {alias: spec[0] for alias, spec in _ENVS.items()}
+"""Short name -> Gymnasium id, for the four paper environments."""
+
+PAPER_ENV_IDS: tuple[str, ...] = tuple(ALIASES.values())
+
+
+def register_envs() -> None:
+    """Register the paper environments with Gymnasium (idempotent)."""
+    for env_id, entry_point, max_steps in _ENVS.values():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)
+
+
+def resolve_env_id(name: str) -> str:
+    """Map an alias (case-insensitive) or a registered Gymnasium id to a Gymnasium id.
+
+    Args:
+        name: ``"Acrobot-cont"``, ``"pps_explore/Acrobot-cont-v0"``, ``"Pendulum-v1"``, ...
+
+    Returns:
+        The Gymnasium id.
+
+    Raises:
+        ValueError: If ``name`` is neither a known alias nor a registered id.
+    """
+    register_envs()
+    by_lower = {alias.lower(): env_id for alias, env_id in ALIASES.items()}
+    if name.lower() in by_lower:
+        return by_lower[name.lower()]
+    if name in gym.registry:
+        return name
+    raise ValueError(
+        f"unknown env {name!r}: use one of the aliases {', '.join(ALIASES)} or a registered "
+        "Gymnasium id such as pps_explore/Acrobot-cont-v0"
+    )
+
+
+def make_env(name: str, **kwargs: Any) -> gym.Env:
+    """``gymnasium.make`` by alias or id (see :func:`resolve_env_id`)."""
+    return gym.make(resolve_env_id(name), **kwargs)
