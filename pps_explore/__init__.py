@@ -2,6 +2,7 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
+from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
 from pps_explore.envs import (
     ALIASES,
     PAPER_ENV_IDS,
@@ -11,6 +12,9 @@ from pps_explore.envs import (
     require_linearizable,
     resolve_env_id,
 )
+from pps_explore.explorer import PlannerExplorer
+from pps_explore.metrics import coverage
+from pps_explore.planning.config import PlannerConfig, default_config
 
 try:
     __version__ = version("pps-explore")
@@ -22,8 +26,14 @@ __all__ = [
     "PAPER_ENV_IDS",
     "JaxODEEnv",
     "LinearizableEnv",
+    "PlannerConfig",
+    "PlannerExplorer",
     "__version__",
+    "coverage",
+    "default_config",
     "make_env",
     "require_linearizable",
     "resolve_env_id",
+    "to_d3rlpy_buffer",
+    "to_d4rl_dict",
 ]

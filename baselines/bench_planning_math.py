@@ -1,0 +1,157 @@
+"""Micro-benchmark of the planner math: AQR nearest node, MPC set_model and solve.
+
+Plain script (no pytest): prints microseconds per call on this machine for a 4-D
+system (Acrobot, linearised at random targets), ``K = 20`` horizons, ``N = 10^3,
+10^4, 10^5`` tree nodes, and MPC horizons ``h = 10, 20``.
+
+    python baselines/bench_planning_math.py [--blas-threads 1] [--seed 0]
+
+Timings are the minimum over repeats (the median in brackets) of
+``time.perf_counter`` loops; on a shared machine the minimum is the most
+reproducible figure.  ``--blas-threads`` limits the BLAS thread pool with
+threadpoolctl (small matrix products are fastest single-threaded; the run
+reports the pool size either way).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from pps_explore import make_env
+from pps_explore.planning import AQRMetric, MPCSteer, affine_discretize
+
+K_HORIZONS = 20
+NODE_COUNTS = (1_000, 10_000, 100_000)
+MPC_HORIZONS = (10, 20)
+
+
+def _time(fn: Callable[[], object], number: int, repeat: int = 7) -> tuple[float, float]:
+    """(min, median) microseconds per call of ``fn`` over ``repeat`` loops of ``number``."""
+    fn()  # warm-up
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        runs.append((time.perf_counter() - t0) / number * 1e6)
+    return min(runs), float(np.median(runs))
+
+
+def _fmt(t: tuple[float, float]) -> str:
+    return f"{t[0]:9.1f} us  [{t[1]:9.1f}]"
+
+
+def main() -> None:
+    """Run the benchmark and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--blas-threads", type=int, default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    limiter = None
+    try:
+        from threadpoolctl import threadpool_info, threadpool_limits
+
+        if args.blas_threads is not None:
+            limiter = threadpool_limits(limits=args.blas_threads, user_api="blas")
+        blas = ", ".join(f"{i['internal_api']}:{i['num_threads']}" for i in threadpool_info() if i)
+    except ImportError:  # pragma: no cover - threadpoolctl is optional
+        blas = "unknown (threadpoolctl not installed)"
+
+    rng = np.random.default_rng(args.seed)
+    env = make_env("Acrobot-cont").unwrapped
+    low, high = env.state_space.low, env.state_space.high
+    dt = env.dt
+    n = low.shape[0]
+    print(f"pps-explore planning micro-benchmark  ({platform.processor() or platform.machine()})")
+    print(f"system: Acrobot (n={n}, m=1), dt={dt}; BLAS threads: {blas}")
+    print("numbers: min over repeats [median], microseconds per call\n")
+
+    # --- per target -----------------------------------------------------------------
+    targets = rng.uniform(low, high, size=(64, n)) * np.array([1.0, 1.0, 0.3, 0.3])
+    lins = [env.linearize(x, np.zeros(1)) for x in targets]
+    it = iter(range(10**9))
+
+    def linearize() -> object:
+        return env.linearize(targets[next(it) % 64], np.zeros(1))
+
+    print("per target")
+    print(f"  env.linearize (jitted JAX)            {_fmt(_time(linearize, 200))}")
+    a, b, c = lins[0]
+    t_disc = _time(lambda: affine_discretize(a, b, c, dt), 500)
+    print(f"  affine_discretize                     {_fmt(t_disc)}")
+    r = np.eye(1)
+    print(
+        f"  AQRMetric.build (K={K_HORIZONS})               "
+        f"{_fmt(_time(lambda: AQRMetric.build(a, b, c, r, dt, K_HORIZONS), 300))}"
+    )
+
+    # --- nearest ----------------------------------------------------------------------
+    metric = AQRMetric.build(a, b, c, r, dt, K_HORIZONS)
+    print(f"\nnearest node (n={n}, K={metric.horizons.shape[0]})")
+    for num in NODE_COUNTS:
+        nodes = rng.uniform(low, high, size=(num, n))
+        x_bar = env.state_difference(nodes, targets[0])
+        mask = rng.random(num) > 0.05
+        number = max(3, 200_000 // num)
+        t_fold = _time(lambda nodes=nodes: env.state_difference(nodes, targets[0]), number)
+        t_near = _time(lambda x_bar=x_bar: metric.nearest(x_bar), number)
+        t_mask = _time(lambda x_bar=x_bar, mask=mask: metric.nearest(x_bar, mask), number)
+        print(
+            f"  N={num:>7,}  nearest {_fmt(t_near)}  with mask {_fmt(t_mask)}"
+            f"  ({t_near[0] / num * 1e3:5.1f} ns/node; state_difference {t_fold[0]:8.1f} us)"
+        )
+
+    # --- MPC --------------------------------------------------------------------------
+    x_min, x_max = low.copy(), high.copy()
+    x_min[:2], x_max[:2] = -np.inf, np.inf  # wrapped angles: no box constraint
+    models = [affine_discretize(*lin, dt) for lin in lins]
+    print("\nMPC steering (Q=I, Q_L=1000 I, R=0.1; velocity bounds as constraints)")
+    for h in MPC_HORIZONS:
+        steer = MPCSteer(h, np.ones(n), 1000 * np.ones(n), [0.1], x_min, x_max, [-1.0], [1.0])
+        j = iter(range(10**9))
+
+        def set_model(steer: MPCSteer = steer, j=j) -> None:
+            k = next(j) % 64
+            g_mat, h_mat, g_vec = models[k]
+            steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
+
+        t_set = _time(set_model, 200)
+        # Shrinking-horizon loops from nodes near the targets, stepping the linear model
+        # (as the planner does, a loop stops at the first failed solve).
+        solved: list[float] = []
+        failed: list[float] = []
+        for _ in range(5):
+            for k in range(64):
+                g_mat, h_mat, g_vec = models[k]
+                steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
+                dx = rng.normal(size=n) * np.array([0.1, 0.1, 0.3, 0.3])
+                for L in range(h, 0, -1):
+                    t0 = time.perf_counter()
+                    act = steer.solve(L, dx)
+                    (failed if act is None else solved).append(time.perf_counter() - t0)
+                    if act is None:
+                        break
+                    dx = g_mat @ dx + h_mat @ act + g_vec
+        ok, bad = np.array(solved) * 1e6, np.array(failed) * 1e6
+        print(f"  h={h:2d}  set_model {_fmt(t_set)}")
+        print(
+            f"        solve (solved)     mean {ok.mean():6.1f} us  median {np.median(ok):6.1f} us"
+            f"  over {ok.size} steps"
+        )
+        if bad.size:
+            print(
+                f"        solve (failed)     mean {bad.mean():6.1f} us  "
+                f"median {np.median(bad):6.1f} us; {bad.size}/320 loops stopped early, "
+                f"{dict(steer.failures)}"
+            )
+    if limiter is not None:
+        limiter.restore_original_limits()
+
+
+if __name__ == "__main__":
+    main()

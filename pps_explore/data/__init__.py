@@ -1,0 +1,5 @@
+"""Minari writing and reading, and converters to third-party offline-RL formats."""
+
+from pps_explore.data.writer import Episode, dataset_exists, dataset_path, write_dataset
+
+__all__ = ["Episode", "dataset_exists", "dataset_path", "write_dataset"]

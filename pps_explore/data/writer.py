@@ -1,0 +1,240 @@
+"""Write Minari datasets fast and atomically.
+
+Minari's own ``create_dataset_from_buffers`` writes about 800 episodes/s into HDF5
+(it re-counts the file's groups for every episode) and its Arrow storage about 40
+episodes/s, while a PPS run of 10^5 transitions has thousands of episodes (one per
+tree extension).  This module writes the *same* on-disk layout as Minari's HDF5
+storage (``data/metadata.json`` made by :meth:`minari.dataset.minari_storage.MinariStorage.new`,
+and ``data/main_data.hdf5`` with one ``episode_{i}`` group per episode holding
+``observations``, ``actions``, ``rewards``, ``terminations``, ``truncations`` and an
+``infos`` group), directly with h5py, so the result is read by ``minari.load_dataset``
+like any other dataset.  See ``docs/datasets.md`` for the measurements.
+
+The dataset is built in a hidden staging directory in the same Minari root
+(hidden directories are skipped by Minari's listing) and renamed into place only
+when complete, so a dataset id never points at a half-written dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import uuid
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+
+STAGING_PREFIX = ".pps-staging-"
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode as Minari stores it: ``T`` transitions, ``T + 1`` observations.
+
+    Attributes:
+        observations: Shape ``(T + 1, *obs_shape)``.
+        actions: Shape ``(T, *action_shape)``, in the env's action dtype.
+        rewards: Shape ``(T,)``.
+        terminations: Shape ``(T,)`` bool.
+        truncations: Shape ``(T,)`` bool.
+        infos: Arrays with ``T + 1`` rows each (e.g. ``{"state": ...}``).
+        metadata: Scalars or small arrays stored as attributes of the episode group.
+    """
+
+    observations: NDArray[Any]
+    actions: NDArray[Any]
+    rewards: NDArray[np.float64]
+    terminations: NDArray[np.bool_]
+    truncations: NDArray[np.bool_]
+    infos: Mapping[str, NDArray[Any]] = field(default_factory=dict)
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Check the shapes once, where the episode is made."""
+        t = len(self.actions)
+        if t == 0:
+            raise ValueError("an episode needs at least one transition")
+        for name in ("rewards", "terminations", "truncations"):
+            if len(getattr(self, name)) != t:
+                raise ValueError(
+                    f"episode {name} has {len(getattr(self, name))} rows, expected {t}"
+                )
+        if len(self.observations) != t + 1:
+            raise ValueError(f"episode has {len(self.observations)} observations, expected {t + 1}")
+        for key, value in self.infos.items():
+            if len(value) != t + 1:
+                raise ValueError(f"episode infos[{key!r}] has {len(value)} rows, expected {t + 1}")
+
+    @property
+    def total_steps(self) -> int:
+        """Number of transitions ``T``."""
+        return len(self.actions)
+
+
+def dataset_path(dataset_id: str) -> Path:
+    """Directory of ``dataset_id`` in the Minari root (``MINARI_DATASETS_PATH``)."""
+    from minari.storage.datasets_root_dir import get_dataset_path
+
+    return Path(get_dataset_path(dataset_id))
+
+
+def dataset_exists(dataset_id: str) -> bool:
+    """Whether a dataset with this id exists locally."""
+    return (dataset_path(dataset_id) / "data").exists()
+
+
+def validate_dataset_id(dataset_id: str) -> None:
+    """Raise ``ValueError`` with a one-line hint if Minari would reject the id."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    try:
+        parse_dataset_id(dataset_id)
+    except ValueError:
+        raise ValueError(
+            f"invalid dataset id {dataset_id!r}: use (namespace/)name-v<version>, "
+            "e.g. pps/acrobot-cont/aqr-rrt-v0"
+        ) from None
+    if "-v" not in dataset_id.rsplit("/", 1)[-1]:
+        raise ValueError(
+            f"invalid dataset id {dataset_id!r}: it needs a version suffix, e.g. {dataset_id}-v0"
+        )
+
+
+def write_dataset(
+    dataset_id: str,
+    episodes: Iterable[Episode],
+    *,
+    env: gym.Env,
+    algorithm_name: str,
+    author: str,
+    author_email: str,
+    code_permalink: str,
+    description: str,
+    metadata: Mapping[str, Any] | None = None,
+    overwrite: bool = False,
+) -> Any:
+    """Write episodes as a Minari (HDF5) dataset, atomically, and return it loaded.
+
+    Args:
+        dataset_id: Minari id, e.g. ``"pps/acrobot-cont/aqr-rrt-v0"``.
+        episodes: The episodes, in order.
+        env: The env that produced them; its spec (for ``recover_environment``),
+            observation and action spaces go into the metadata.
+        algorithm_name: Minari's ``algorithm_name``.
+        author: Minari's ``author``.
+        author_email: Minari's ``author_email``.
+        code_permalink: Minari's ``code_permalink``.
+        description: Minari's ``description``.
+        metadata: Further JSON-serialisable dataset metadata (config, seed, ...).
+        overwrite: Replace an existing dataset with the same id.
+
+    Returns:
+        The written :class:`minari.MinariDataset`.
+
+    Raises:
+        FileExistsError: If the id exists and ``overwrite`` is false.
+        ValueError: For an invalid id or an env without a spec.
+    """
+    import minari
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.dataset.minari_storage import MinariStorage
+    from minari.namespace import create_namespace, list_local_namespaces
+
+    validate_dataset_id(dataset_id)
+    final = dataset_path(dataset_id)
+    if (final / "data").exists() and not overwrite:
+        raise FileExistsError(
+            f"dataset {dataset_id!r} already exists at {final}; pass overwrite=True "
+            "(CLI: --overwrite) or choose another id"
+        )
+    if env.spec is None:
+        raise ValueError("write_dataset needs an env made by gymnasium.make (env.spec is None)")
+    root = dataset_path("")
+    staging = root / f"{STAGING_PREFIX}{uuid.uuid4().hex}"
+    staging.mkdir(parents=True)
+    try:
+        storage = MinariStorage.new(
+            staging / "data",
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            env_spec=env.spec,
+            data_format="hdf5",
+        )
+        total_steps, total_episodes = _write_episodes(staging / "data" / "main_data.hdf5", episodes)
+        storage.update_metadata(
+            {
+                "dataset_id": dataset_id,
+                "algorithm_name": algorithm_name,
+                "author": {author},
+                "author_email": {author_email},
+                "code_permalink": code_permalink,
+                "description": description,
+                "minari_version": minari.__version__,
+                "total_steps": total_steps,
+                "total_episodes": total_episodes,
+                **_json_ready(dict(metadata or {})),
+            }
+        )
+        storage.update_metadata({"dataset_size": storage.get_size()})
+        namespace = parse_dataset_id(dataset_id)[0]
+        if namespace is not None and namespace not in list_local_namespaces():
+            create_namespace(namespace)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        if final.exists():  # overwrite: move the old one aside first, then swap
+            trash = root / f"{STAGING_PREFIX}old-{uuid.uuid4().hex}"
+            os.rename(final, trash)
+            os.rename(staging, final)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            os.rename(staging, final)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return minari.load_dataset(dataset_id)
+
+
+def _write_episodes(path: Path, episodes: Iterable[Episode]) -> tuple[int, int]:
+    """Write Minari's HDF5 episode layout; returns ``(total_steps, total_episodes)``."""
+    total_steps = 0
+    count = 0
+    with h5py.File(path, "w", track_order=True, libver="latest") as f:
+        for count, ep in enumerate(episodes, start=1):  # noqa: B007 - count is used after
+            i = count - 1
+            group = f.create_group(f"episode_{i}")
+            group.attrs["id"] = i
+            group.attrs["total_steps"] = ep.total_steps
+            for key, value in ep.metadata.items():
+                group.attrs[key] = value
+            group.create_dataset("observations", data=ep.observations)
+            group.create_dataset("actions", data=ep.actions)
+            group.create_dataset("rewards", data=ep.rewards)
+            group.create_dataset("terminations", data=ep.terminations)
+            group.create_dataset("truncations", data=ep.truncations)
+            infos = group.create_group("infos")
+            for key, value in ep.infos.items():
+                infos.create_dataset(key, data=value)
+            total_steps += ep.total_steps
+    if count == 0:
+        raise ValueError("no episodes to write")
+    return total_steps, count
+
+
+def _json_ready(value: Any) -> Any:
+    """Make NumPy scalars/arrays and tuples JSON-serialisable (sets are left for Minari)."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    json.dumps(value)  # raises TypeError early, naming the offending type
+    return value

@@ -1,0 +1,223 @@
+"""PlannerExplorer: a Gymnasium env in, AQR-RRT transitions and Minari datasets out."""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from pps_explore.data.writer import Episode, write_dataset
+from pps_explore.envs.protocol import require_linearizable
+from pps_explore.metrics import coverage
+from pps_explore.planning.config import PlannerConfig, default_config
+from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
+
+ALGORITHM_NAME = "AQR-RRT"
+CODE_PERMALINK = "https://github.com/pps-explore/pps-explore"
+MAX_CONSECUTIVE_EMPTY = 10_000
+"""Targets in a row that yield no transition before the run is declared stuck."""
+
+
+def default_dataset_id(env_id: str, collector: str = "aqr-rrt", version: int = 0) -> str:
+    """``pps/<env>/<collector>-v<N>``, e.g. ``pps/acrobot-cont/aqr-rrt-v0``.
+
+    The env part is the Gymnasium id without namespace and version, lower-cased.
+    """
+    name = env_id.split("/")[-1]
+    name = re.sub(r"-v\d+$", "", name).lower()
+    name = re.sub(r"[^a-z0-9_-]+", "-", name)
+    return f"pps/{name}/{collector}-v{version}"
+
+
+class PlannerExplorer:
+    """Explore an env with AQR-RRT and keep every transition taken on the real env.
+
+    Example::
+
+        env = gymnasium.make("pps_explore/Acrobot-cont-v0")
+        dataset = PlannerExplorer(env).collect(100_000, dataset_id="pps/acrobot-cont/aqr-rrt-v0")
+
+    Args:
+        env: A Gymnasium env, wrapped or not, whose ``unwrapped`` meets the
+            linearizable-env contract. The planner steps ``env.unwrapped``: it moves
+            the simulator between tree nodes with ``set_state``, so episode wrappers
+            such as ``TimeLimit`` do not apply.
+        config: Planner configuration; ``None`` takes the tuned defaults for the
+            env's id (:func:`~pps_explore.planning.config.default_config`).
+
+    Raises:
+        TypeError: If the env does not meet the contract (the message names the
+            missing members).
+    """
+
+    def __init__(self, env: gym.Env, config: PlannerConfig | None = None) -> None:
+        """Wrap ``env`` (see the class docstring)."""
+        self.base = require_linearizable(env)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise TypeError(f"PlannerExplorer needs a Box action space, got {env.action_space}")
+        self.env = env
+        env_id = env.spec.id if env.spec is not None else None
+        self.config = config if config is not None else default_config(env_id)
+        self.planner = AQRRRT(self.base, env.action_space, self.config)
+        self.wall_time = 0.0
+        self._started = False
+
+    @property
+    def stats(self) -> PlannerStats:
+        """Counters of the exploration so far."""
+        return self.planner.stats
+
+    @property
+    def tree_size(self) -> int:
+        """Number of tree nodes (the root included)."""
+        return 0 if self.planner.tree is None else len(self.planner.tree)
+
+    def _start(self) -> None:
+        obs, _ = self.env.reset(seed=self.config.seed)
+        self.planner.reset(obs)
+        self._started = True
+
+    def explore(self, n_steps: int) -> Iterator[Extension]:
+        """Yield tree extensions until ``n_steps`` transitions were taken (exactly).
+
+        The first call resets the env with ``config.seed`` and plants the root; later
+        calls keep growing the same tree.
+
+        Args:
+            n_steps: Number of transitions to take (positive).
+
+        Yields:
+            One :class:`~pps_explore.planning.rrt.Extension` per Steer call.
+
+        Raises:
+            RuntimeError: If ``MAX_CONSECUTIVE_EMPTY`` targets in a row give no step.
+        """
+        if not isinstance(n_steps, int | np.integer) or n_steps <= 0:
+            raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
+        if not self._started:
+            self._start()
+        remaining, empty = int(n_steps), 0
+        while remaining > 0:
+            start = time.perf_counter()
+            ext = self.planner.extend(max_steps=remaining)
+            self.wall_time += time.perf_counter() - start
+            if ext is None:
+                empty += 1
+                if empty >= MAX_CONSECUTIVE_EMPTY:
+                    raise RuntimeError(
+                        f"{empty} targets in a row gave no transition (QP failures: "
+                        f"{self.stats.qp_status}); check the env's bounds and linearize()"
+                    )
+                continue
+            empty = 0
+            remaining -= ext.length
+            yield ext
+
+    def to_episode(self, ext: Extension) -> Episode:
+        """The Minari episode of one extension (the mapping of DESIGN.md)."""
+        length = ext.length
+        terminations = np.zeros(length, dtype=bool)
+        truncations = np.zeros(length, dtype=bool)
+        if ext.terminated:
+            terminations[-1] = True
+        else:
+            truncations[-1] = True
+        obs_space = self.env.observation_space
+        return Episode(
+            observations=ext.observations.reshape(length + 1, *obs_space.shape).astype(
+                obs_space.dtype, copy=False
+            ),
+            actions=ext.actions.reshape(length, *self.env.action_space.shape),
+            rewards=ext.rewards,
+            terminations=terminations,
+            truncations=truncations,
+            infos={"state": ext.states},
+            metadata={
+                "parent_node": ext.parent,
+                "node": ext.node,
+                "target": ext.target,
+                "aqr_cost": ext.aqr_cost,
+                "aqr_horizon": ext.aqr_horizon,
+                "status": ext.status,
+            },
+        )
+
+    def collect(
+        self,
+        n_steps: int,
+        dataset_id: str | None = None,
+        *,
+        overwrite: bool = False,
+        author: str = "pps-explore",
+        author_email: str = "pps-explore@users.noreply.github.com",
+        description: str | None = None,
+        progress: Callable[[Extension], None] | None = None,
+    ) -> Any:
+        """Explore for ``n_steps`` transitions and write them as a Minari dataset.
+
+        Args:
+            n_steps: Number of transitions.
+            dataset_id: Minari id; default ``pps/<env>/aqr-rrt-v0``.
+            overwrite: Replace an existing dataset with that id.
+            author: Minari ``author``.
+            author_email: Minari ``author_email``.
+            description: Minari ``description`` (a default names env, steps and seed).
+            progress: Called after every extension (e.g. to advance a progress bar).
+
+        Returns:
+            The :class:`minari.MinariDataset`, re-read from disk.
+
+        Raises:
+            FileExistsError: If the dataset exists and ``overwrite`` is false (checked
+                before exploring).
+        """
+        from pps_explore import __version__
+        from pps_explore.data.writer import dataset_exists, validate_dataset_id
+
+        env_id = self.env.spec.id if self.env.spec is not None else type(self.base).__name__
+        dataset_id = dataset_id or default_dataset_id(env_id)
+        validate_dataset_id(dataset_id)
+        if dataset_exists(dataset_id) and not overwrite:
+            raise FileExistsError(
+                f"dataset {dataset_id!r} already exists; pass overwrite=True "
+                "(CLI: --overwrite) or choose another id"
+            )
+        extensions = []
+        for ext in self.explore(n_steps):
+            extensions.append(ext)
+            if progress is not None:
+                progress(ext)
+        reached = np.concatenate([e.states[1:] for e in extensions])
+        cov = coverage(reached, self.base.state_space.low, self.base.state_space.high)
+        self.last_coverage = cov
+        metadata = {
+            "pps_version": __version__,
+            "pps_config": self.config.to_json(),
+            "seed": self.config.seed,
+            "coverage": cov,
+            "coverage_points": "states reached by the transitions (infos['state'][1:])",
+            "tree_nodes": self.tree_size,
+            "planner_stats": self.stats.to_dict(),
+            "state_space_low": np.asarray(self.base.state_space.low).tolist(),
+            "state_space_high": np.asarray(self.base.state_space.high).tolist(),
+        }
+        return write_dataset(
+            dataset_id,
+            (self.to_episode(e) for e in extensions),
+            env=self.env,
+            algorithm_name=ALGORITHM_NAME,
+            author=author,
+            author_email=author_email,
+            code_permalink=CODE_PERMALINK,
+            description=description
+            or (
+                f"AQR-RRT exploration (Planning for Policy Search) of {env_id}: {n_steps} "
+                f"transitions, seed {self.config.seed}, one episode per tree extension."
+            ),
+            metadata=metadata,
+            overwrite=overwrite,
+        )

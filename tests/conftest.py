@@ -1,0 +1,19 @@
+"""Shared fixtures: every test writes Minari datasets into its own temporary root."""
+
+import os
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def minari_root(tmp_path_factory, monkeypatch):
+    """Point ``MINARI_DATASETS_PATH`` at a fresh temporary directory."""
+    root = tmp_path_factory.mktemp("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
+    return root
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _quiet_jax():
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    yield

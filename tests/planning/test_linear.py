@@ -1,0 +1,53 @@
+"""Exact zero-order-hold discretisation of affine dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pps_explore.planning import affine_discretize
+
+
+def _random_system(seed: int, n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, n)), rng.normal(size=(n, m)), rng.normal(size=n)
+
+
+@pytest.mark.parametrize(("n", "m", "dt"), [(4, 1, 0.2), (4, 2, 0.35), (2, 1, 1.0)])
+def test_matches_ode_integration_with_constant_input(n: int, m: int, dt: float) -> None:
+    a, b, c = _random_system(n + 10 * m, n, m)
+    G, H, g = affine_discretize(a, b, c, dt)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        x0, u = rng.normal(size=n), rng.normal(size=m)
+        sol = solve_ivp(lambda _t, x, u=u: a @ x + b @ u + c, (0.0, dt), x0, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(G @ x0 + H @ u + g, sol.y[:, -1], rtol=1e-9, atol=1e-10)
+
+
+def test_double_integrator_analytic() -> None:
+    dt, c = 0.1, np.array([0.7, -0.3])
+    G, H, g = affine_discretize([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], c, dt)
+    np.testing.assert_allclose(G, [[1.0, dt], [0.0, 1.0]], atol=1e-15)
+    np.testing.assert_allclose(H, [[dt**2 / 2], [dt]], atol=1e-15)
+    np.testing.assert_allclose(g, [c[0] * dt + c[1] * dt**2 / 2, c[1] * dt], atol=1e-15)
+
+
+def test_not_an_euler_step() -> None:
+    # For a stiff-ish A, Euler (I + A dt) is far off; the exact G is e^{A dt}.
+    a = np.array([[-3.0, 2.0], [-2.0, -3.0]])
+    G, _, g = affine_discretize(a, np.zeros((2, 1)), np.zeros(2), 0.5)
+    assert np.abs(G - (np.eye(2) + 0.5 * a)).max() > 0.1
+    np.testing.assert_allclose(g, 0.0, atol=1e-15)
+
+
+def test_shapes_and_validation() -> None:
+    G, H, g = affine_discretize(np.zeros((3, 3)), np.ones(3), np.zeros(3), 0.1)
+    assert G.shape == (3, 3) and H.shape == (3, 1) and g.shape == (3,)
+    assert G.dtype == H.dtype == g.dtype == np.float64
+    with pytest.raises(ValueError, match="dt"):
+        affine_discretize(np.zeros((2, 2)), np.ones((2, 1)), np.zeros(2), 0.0)
+    with pytest.raises(ValueError, match="B"):
+        affine_discretize(np.zeros((2, 2)), np.ones((3, 1)), np.zeros(2), 0.1)
+    with pytest.raises(ValueError, match="finite"):
+        affine_discretize(np.full((2, 2), np.nan), np.ones((2, 1)), np.zeros(2), 0.1)

@@ -1,0 +1,121 @@
+"""The ``pps-explore`` command, run as a subprocess the way a user types it."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
+
+
+def _run(args, root, cwd=None):
+    return subprocess.run(
+        [EXE, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd or root,
+        timeout=300,
+        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
+    )
+
+
+def _datasets(root: Path) -> list[str]:
+    return sorted(str(p.parent.relative_to(root)) for p in root.rglob("data") if p.is_dir())
+
+
+def test_small_run_writes_a_dataset_and_summary(minari_root, tmp_path) -> None:
+    out = _run(
+        [
+            "--env",
+            "doubleintegrator",
+            "--steps",
+            "3e2",
+            "--seed",
+            "2",
+            "--dataset-id",
+            "cli/di/run-v0",
+            "--no-progress",
+        ],
+        minari_root,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    for word in (
+        "cli/di/run-v0",
+        "transitions   300",
+        "episodes",
+        "tree nodes",
+        "QP failures",
+        "coverage",
+        "wall time",
+        "minari.load_dataset('cli/di/run-v0')",
+    ):
+        assert word in out.stdout
+    assert _datasets(minari_root) == ["cli/di/run-v0"]
+    load = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import minari; d = minari.load_dataset('cli/di/run-v0'); "
+            "print(d.total_steps, d.storage.metadata['seed'])",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
+    )
+    assert load.stdout.split() == ["300", "2"]
+
+    again = _run(
+        ["--env", "DoubleIntegrator", "--steps", "100", "--dataset-id", "cli/di/run-v0"],
+        minari_root,
+    )
+    assert again.returncode == 2
+    assert "already exists" in again.stderr and "--overwrite" in again.stderr
+    assert len(again.stderr.strip().splitlines()) == 1 and "Traceback" not in again.stderr
+
+    replaced = _run(
+        [
+            "--env",
+            "pps_explore/DoubleIntegrator-v0",
+            "--steps",
+            "50",
+            "--dataset-id",
+            "cli/di/run-v0",
+            "--overwrite",
+            "--no-progress",
+        ],
+        minari_root,
+    )
+    assert replaced.returncode == 0, replaced.stderr
+    assert "transitions   50" in replaced.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--env", "Acrobat", "--steps", "100"], "unknown env 'Acrobat'"),
+        (["--env", "Pendulum-v1", "--steps", "100"], "linearizable-env contract"),
+        (["--env", "Acrobot-cont", "--steps", "abc"], "whole number"),
+        (["--env", "Acrobot-cont", "--steps", "0"], "positive"),
+        (["--env", "Acrobot-cont", "--steps", "-5"], "positive"),
+        (["--env", "Acrobot-cont", "--steps", "2.5"], "whole number"),
+        (["--env", "Acrobot-cont", "--steps", "1e12"], "limit"),
+        (["--env", "Acrobot-cont", "--steps", "nan"], "positive"),
+        (["--env", "Acrobot-cont", "--steps", "100", "--horizon", "0"], "horizon"),
+        (["--env", "Acrobot-cont", "--steps", "100", "--horizon", "x"], "horizon"),
+        (["--env", "Acrobot-cont", "--steps", "100", "--seed", "-1"], "seed"),
+        (["--env", "Acrobot-cont", "--steps", "100", "--dataset-id", "no version"], "dataset id"),
+        (["--steps", "100"], "--env"),
+    ],
+)
+def test_bad_input_is_one_line_and_writes_nothing(args, message, minari_root) -> None:
+    out = _run(args, minari_root)
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "Traceback" not in out.stderr
+    assert _datasets(minari_root) == []

@@ -1,0 +1,91 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from pps_explore.explorer import PlannerExplorer, default_dataset_id
+from pps_explore.planning.config import PlannerConfig, default_config
+
+
+def test_env_without_contract_is_a_type_error() -> None:
+    with pytest.raises(TypeError, match="linearize"):
+        PlannerExplorer(gym.make("Pendulum-v1"))
+
+
+def test_explore_takes_exactly_n_steps_and_builds_a_tree() -> None:
+    env = gym.make("pps_explore/DoubleIntegrator-v0")
+    explorer = PlannerExplorer(env, default_config(env.spec.id, horizon=7))
+    extensions = list(explorer.explore(500))
+    assert sum(e.length for e in extensions) == 500
+    assert extensions[-1].length == 500 - 7 * (len(extensions) - 1)  # cut to the budget
+    assert extensions[-1].status == "budget"
+    tree = explorer.planner.tree
+    assert len(tree) == len(extensions) + 1 == explorer.tree_size
+    space = explorer.base.state_space
+    for e in extensions:
+        assert e.parent < e.node
+        np.testing.assert_array_equal(e.states[0], tree.states[e.parent])
+        np.testing.assert_array_equal(e.states[-1], tree.states[e.node])
+        assert tree.parent[e.node] == e.parent
+        assert np.all(np.abs(e.actions) <= 1.0) and e.actions.dtype == np.float32
+        assert all(space.contains(s) for s in e.states)
+        np.testing.assert_array_equal(e.observations, e.states)  # paper envs: obs is the state
+    # the planner really explores: it leaves the start's neighbourhood in both directions
+    positions = np.concatenate([e.states[:, 0] for e in extensions])
+    assert positions.min() < -5 and positions.max() > 5
+
+
+def test_extensions_replay_on_a_fresh_env() -> None:
+    env = gym.make("pps_explore/Acrobot-cont-v0")
+    replay = gym.make("pps_explore/Acrobot-cont-v0").unwrapped
+    for ext in PlannerExplorer(env).explore(300):
+        for t in range(ext.length):
+            replay.set_state(ext.states[t])
+            obs, reward, terminated, _, _ = replay.step(ext.actions[t])
+            np.testing.assert_array_equal(obs, ext.observations[t + 1])
+            assert reward == ext.rewards[t]
+            assert terminated == (ext.terminated and t == ext.length - 1)
+
+
+def test_terminal_nodes_are_never_extended() -> None:
+    env = gym.make("pps_explore/MountainCar-cont-v0")
+    explorer = PlannerExplorer(env)
+    extensions = list(explorer.explore(4000))
+    tree = explorer.planner.tree
+    terminated = [e for e in extensions if e.terminated]
+    assert terminated, "the test needs runs that reach the goal"
+    assert all(tree.terminal[e.node] for e in terminated)
+    assert not any(tree.terminal[e.parent] for e in extensions)
+    assert all(e.rewards[-1] > 99 for e in terminated)
+
+
+def test_same_seed_same_extensions_other_seed_differs() -> None:
+    def run(seed: int) -> np.ndarray:
+        env = gym.make("pps_explore/PlanarArm-v0")
+        exts = PlannerExplorer(env, default_config(env.spec.id, seed=seed)).explore(300)
+        return np.concatenate([np.r_[e.states.ravel(), e.actions.ravel()] for e in exts])
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3), run(4))
+
+
+def test_default_dataset_id() -> None:
+    assert default_dataset_id("pps_explore/Acrobot-cont-v0") == "pps/acrobot-cont/aqr-rrt-v0"
+    assert default_dataset_id("InvertedPendulum-v5", "sac") == "pps/invertedpendulum/sac-v0"
+
+
+def test_config_json_round_trip_and_validation() -> None:
+    config = PlannerConfig(horizon=12, q_diag=(1.0, 2.0), seed=5)
+    assert PlannerConfig.from_json(config.to_json()) == config
+    for bad in (
+        {"horizon": 0},
+        {"horizon": 2.5},
+        {"aqr_r": -1.0},
+        {"sampler": "nope"},
+        {"r_diag": (0.0,)},
+        {"seed": -1},
+        {"q_terminal_factor": float("nan")},
+    ):
+        with pytest.raises(ValueError):
+            PlannerConfig(**bad)
+    with pytest.raises(TypeError, match="unknown"):
+        PlannerConfig.from_dict({"horizon": 3, "bogus": 1})
