@@ -2,7 +2,8 @@
 
 Plain script (no pytest): prints microseconds per call on this machine for a 4-D
 system (Acrobot, linearised at random targets), ``K = 20`` horizons, ``N = 10^3,
-10^4, 10^5`` tree nodes, and MPC horizons ``h = 10, 20``.
+10^4, 10^5`` tree nodes, and MPC horizons ``h = 10, 20`` with hard and with soft
+(exact-penalty) velocity constraints.
 
     python baselines/bench_planning_math.py [--blas-threads 1] [--seed 0]
 
@@ -110,44 +111,82 @@ def main() -> None:
     x_min, x_max = low.copy(), high.copy()
     x_min[:2], x_max[:2] = -np.inf, np.inf  # wrapped angles: no box constraint
     models = [affine_discretize(*lin, dt) for lin in lins]
-    print("\nMPC steering (Q=I, Q_L=1000 I, R=0.1; velocity bounds as constraints)")
+    q = 1.0 / (high - low) ** 2  # the planner's normalised weights (q_terminal_factor 100)
+    print(
+        "\nMPC steering (Q=1/range², Q_L=100 Q, R=0.1; velocity bounds hard, or soft with"
+        " slack_weight 1e4)"
+    )
+
+    def stats(us: list[float]) -> str:
+        a = np.array(us) * 1e6
+        return f"mean {a.mean():6.1f} us  median {np.median(a):6.1f} us  over {a.size:4d} steps"
+
     for h in MPC_HORIZONS:
-        steer = MPCSteer(h, np.ones(n), 1000 * np.ones(n), [0.1], x_min, x_max, [-1.0], [1.0])
-        j = iter(range(10**9))
+        steers = {
+            mode: MPCSteer(
+                h, q, 100 * q, [0.1], x_min, x_max, [-1.0], [1.0], state_constraints=mode
+            )
+            for mode in ("hard", "soft")
+        }
+        t_set = {}
+        for mode, steer in steers.items():
+            j = iter(range(10**9))
 
-        def set_model(steer: MPCSteer = steer, j=j) -> None:
-            k = next(j) % 64
-            g_mat, h_mat, g_vec = models[k]
-            steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
+            def set_model(steer: MPCSteer = steer, j=j) -> None:
+                k = next(j) % 64
+                g_mat, h_mat, g_vec = models[k]
+                steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
 
-        t_set = _time(set_model, 200)
-        # Shrinking-horizon loops from nodes near the targets, stepping the linear model
-        # (as the planner does, a loop stops at the first failed solve).
-        solved: list[float] = []
-        failed: list[float] = []
+            t_set[mode] = _time(set_model, 200)
+        # 320 shrinking-horizon loops from nodes near the targets, stepping the linear
+        # model with the soft action; the hard QP is solved at the same states until its
+        # first failure (where the planner's loop stops).  Where hard solves, the soft
+        # action equals it (exact penalty), so the states are those of hard's own loop.
+        hard, soft = steers["hard"], steers["soft"]
+        t_hard_ok: list[float] = []
+        t_hard_bad: list[float] = []
+        t_soft_same: list[float] = []
+        t_soft_rest: list[float] = []
+        diffs: list[float] = []
         for _ in range(5):
             for k in range(64):
                 g_mat, h_mat, g_vec = models[k]
-                steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
+                for steer in (hard, soft):
+                    steer.set_model(g_mat, h_mat, g_vec, targets[k], np.zeros(1), targets[k])
                 dx = rng.normal(size=n) * np.array([0.1, 0.1, 0.3, 0.3])
+                hard_alive = True
                 for L in range(h, 0, -1):
+                    if hard_alive:
+                        t0 = time.perf_counter()
+                        a_hard = hard.solve(L, dx)
+                        t1 = time.perf_counter()
+                        hard_alive = a_hard is not None
+                        (t_hard_ok if hard_alive else t_hard_bad).append(t1 - t0)
                     t0 = time.perf_counter()
-                    act = steer.solve(L, dx)
-                    (failed if act is None else solved).append(time.perf_counter() - t0)
-                    if act is None:
-                        break
+                    act = soft.solve(L, dx)
+                    t1 = time.perf_counter()
+                    assert act is not None, soft.failures
+                    if hard_alive:
+                        t_soft_same.append(t1 - t0)
+                        diffs.append(float(np.abs(act - a_hard).max()))
+                    else:
+                        t_soft_rest.append(t1 - t0)
                     dx = g_mat @ dx + h_mat @ act + g_vec
-        ok, bad = np.array(solved) * 1e6, np.array(failed) * 1e6
-        print(f"  h={h:2d}  set_model {_fmt(t_set)}")
-        print(
-            f"        solve (solved)     mean {ok.mean():6.1f} us  median {np.median(ok):6.1f} us"
-            f"  over {ok.size} steps"
-        )
-        if bad.size:
+        print(f"  h={h:2d}  set_model hard {_fmt(t_set['hard'])}  soft {_fmt(t_set['soft'])}")
+        print(f"        hard solve (solved)   {stats(t_hard_ok)}")
+        if t_hard_bad:
             print(
-                f"        solve (failed)     mean {bad.mean():6.1f} us  "
-                f"median {np.median(bad):6.1f} us; {bad.size}/320 loops stopped early, "
-                f"{dict(steer.failures)}"
+                f"        hard solve (failed)   {stats(t_hard_bad)}; "
+                f"{len(t_hard_bad)}/320 loops stopped early, {dict(hard.failures)}"
+            )
+        print(
+            f"        soft, the same QPs    {stats(t_soft_same)}; "
+            f"|a_soft - a_hard| max {max(diffs):.1e}, > 1e-4 in {np.sum(np.array(diffs) > 1e-4)}"
+        )
+        if t_soft_rest:
+            print(
+                f"        soft, hard infeasible {stats(t_soft_rest)}; {soft.soft_violations} "
+                f"solves with slack > {soft.slack_tol:g}, failures {dict(soft.failures)}"
             )
     if limiter is not None:
         limiter.restore_original_limits()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import re
 import time
 from collections.abc import Callable, Iterator
@@ -9,6 +10,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from pps_explore.data.writer import Episode, write_dataset
 from pps_explore.envs.protocol import require_linearizable
@@ -48,13 +50,18 @@ class PlannerExplorer:
             such as ``TimeLimit`` do not apply.
         config: Planner configuration; ``None`` takes the tuned defaults for the
             env's id (:func:`~pps_explore.planning.config.default_config`).
+        blas_threads: BLAS threads while :meth:`explore` runs (``None``: leave them
+            alone). The planner's matrices are tiny, and multithreaded BLAS makes its
+            ``expm`` calls 10x slower on a busy machine, so the default is 1.
 
     Raises:
         TypeError: If the env does not meet the contract (the message names the
             missing members).
     """
 
-    def __init__(self, env: gym.Env, config: PlannerConfig | None = None) -> None:
+    def __init__(
+        self, env: gym.Env, config: PlannerConfig | None = None, *, blas_threads: int | None = 1
+    ) -> None:
         """Wrap ``env`` (see the class docstring)."""
         self.base = require_linearizable(env)
         if not isinstance(env.action_space, gym.spaces.Box):
@@ -63,6 +70,7 @@ class PlannerExplorer:
         env_id = env.spec.id if env.spec is not None else None
         self.config = config if config is not None else default_config(env_id)
         self.planner = AQRRRT(self.base, env.action_space, self.config)
+        self.blas_threads = blas_threads
         self.wall_time = 0.0
         self._started = False
 
@@ -85,7 +93,8 @@ class PlannerExplorer:
         """Yield tree extensions until ``n_steps`` transitions were taken (exactly).
 
         The first call resets the env with ``config.seed`` and plants the root; later
-        calls keep growing the same tree.
+        calls keep growing the same tree. While the generator runs, BLAS is limited to
+        ``blas_threads`` threads (also in the caller's code between items).
 
         Args:
             n_steps: Number of transitions to take (positive).
@@ -100,22 +109,28 @@ class PlannerExplorer:
             raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
         if not self._started:
             self._start()
+        limit = (
+            threadpool_limits(self.blas_threads, user_api="blas")
+            if self.blas_threads is not None
+            else contextlib.nullcontext()
+        )
         remaining, empty = int(n_steps), 0
-        while remaining > 0:
-            start = time.perf_counter()
-            ext = self.planner.extend(max_steps=remaining)
-            self.wall_time += time.perf_counter() - start
-            if ext is None:
-                empty += 1
-                if empty >= MAX_CONSECUTIVE_EMPTY:
-                    raise RuntimeError(
-                        f"{empty} targets in a row gave no transition (QP failures: "
-                        f"{self.stats.qp_status}); check the env's bounds and linearize()"
-                    )
-                continue
-            empty = 0
-            remaining -= ext.length
-            yield ext
+        with limit:
+            while remaining > 0:
+                start = time.perf_counter()
+                ext = self.planner.extend(max_steps=remaining)
+                self.wall_time += time.perf_counter() - start
+                if ext is None:
+                    empty += 1
+                    if empty >= MAX_CONSECUTIVE_EMPTY:
+                        raise RuntimeError(
+                            f"{empty} targets in a row gave no transition (QP failures: "
+                            f"{self.stats.qp_status}); check the env's bounds and linearize()"
+                        )
+                    continue
+                empty = 0
+                remaining -= ext.length
+                yield ext
 
     def to_episode(self, ext: Extension) -> Episode:
         """The Minari episode of one extension (the mapping of DESIGN.md)."""

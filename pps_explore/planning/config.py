@@ -29,6 +29,11 @@ class PlannerConfig:
         aqr_r: Input weight of the AQR metric (scalar times identity).
         aqr_num_horizons: Number ``K`` of horizons in the AQR grid ``T_k = k T_max / K``.
         aqr_t_max: ``T_max`` in seconds (``None``: ``2 * horizon * dt``).
+        state_constraints: ``"hard"`` (the paper's: an infeasible QP ends the extension)
+            or ``"soft"`` (exact-penalty slacks: the same plan whenever the hard QP is
+            feasible, the least-violation plan otherwise, so the extension goes on).
+        slack_weight: ``ρ``, cost per unit of soft-constraint violation (in units of
+            the state range; only with ``"soft"``).
         sampler: Target sampler, one of :data:`SAMPLERS` (``"uniform"``: the paper's,
             uniform over ``state_space``).
         add_intermediate_nodes: Add every state of an extension to the tree, not only
@@ -45,6 +50,8 @@ class PlannerConfig:
     aqr_r: float = 1.0
     aqr_num_horizons: int = 20
     aqr_t_max: float | None = None
+    state_constraints: str = "hard"
+    slack_weight: float = 1e4
     sampler: str = "uniform"
     add_intermediate_nodes: bool = False
     qp_eps: float = 1e-7
@@ -57,7 +64,11 @@ class PlannerConfig:
             raise ValueError(f"horizon must be an integer, got {self.horizon!r}")
         if not 1 <= self.horizon <= 1000:
             raise ValueError(f"horizon must be in [1, 1000] steps, got {self.horizon}")
-        for name in ("q_terminal_factor", "aqr_r", "qp_eps"):
+        if self.state_constraints not in ("hard", "soft"):
+            raise ValueError(
+                f"state_constraints must be 'hard' or 'soft', got {self.state_constraints!r}"
+            )
+        for name in ("q_terminal_factor", "aqr_r", "qp_eps", "slack_weight"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")

@@ -85,6 +85,8 @@ class PlannerStats:
             ``linearize`` returned NaN/inf.
         terminated: Extensions that ended in a terminal state.
         qp_status: Unsuccessful QP solves by PIQP status.
+        soft_violations: Steps whose (soft-constrained) plan had to violate the state
+            box (``state_constraints="soft"`` only).
     """
 
     extensions: int = 0
@@ -94,6 +96,7 @@ class PlannerStats:
     nonfinite_dropped: int = 0
     terminated: int = 0
     qp_status: dict[str, int] = field(default_factory=dict)
+    soft_violations: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for metadata and summaries."""
@@ -105,6 +108,7 @@ class PlannerStats:
             "nonfinite_dropped": self.nonfinite_dropped,
             "terminated": self.terminated,
             "qp_status": dict(self.qp_status),
+            "soft_violations": self.soft_violations,
         }
 
 
@@ -131,6 +135,7 @@ class AQRRRT:
             config: The planner configuration.
         """
         self.env = env
+        self._difference = getattr(env, "state_difference", None) or np.subtract
         self.config = config
         self.action_space = action_space
         low = np.asarray(env.state_space.low, dtype=np.float64)
@@ -163,6 +168,8 @@ class AQRRRT:
             eps_abs=config.qp_eps,
             eps_rel=config.qp_eps,
             max_iter=config.qp_max_iter,
+            state_constraints=config.state_constraints,
+            slack_weight=config.slack_weight,
         )
         self.aqr_r = config.aqr_r * np.eye(self.m)
         t_max = config.aqr_t_max if config.aqr_t_max is not None else 2 * config.horizon * self.dt
@@ -204,7 +211,7 @@ class AQRRRT:
         metric = AQRMetric.build(
             a_mat, b_mat, c_vec, self.aqr_r, self.aqr_step, self.config.aqr_num_horizons
         )
-        x_bar = state_difference(env, tree.states, target)
+        x_bar = self._difference(tree.states, target)
         parent, cost, horizon = metric.nearest(x_bar, mask=~tree.terminal)
         g_mat, h_mat, g_vec = affine_discretize(a_mat, b_mat, c_vec, self.dt)
         self.steer.set_model(g_mat, h_mat, g_vec, target, self.u_lin, target)
@@ -218,8 +225,10 @@ class AQRRRT:
         env.set_state(states[0])
         s = states[0]
         status, terminated, truncated, taken = HORIZON, False, False, 0
+        diff = self._difference
         for k in range(steps):
-            a = self.steer.solve(h - k, state_difference(env, s, target))
+            # a non-finite state makes solve() return None, which ends the extension
+            a = self.steer.solve(h - k, diff(s, target))
             if a is None:
                 status = QP_FAILED
                 break
@@ -232,20 +241,21 @@ class AQRRRT:
             observations[k + 1] = np.asarray(obs, dtype=np.float64).reshape(-1)
             rewards[k] = reward
             taken = k + 1
-            if not (
-                np.all(np.isfinite(s))
-                and np.all(np.isfinite(observations[k + 1]))
-                and np.isfinite(reward)
-            ):
-                self.stats.nonfinite_dropped += 1
-                return None
             if terminated or truncated:
                 status = TERMINATED if terminated else status
                 break
         else:
             if steps < h:
                 status = BUDGET
+        if not (
+            np.isfinite(states[: taken + 1]).all()
+            and np.isfinite(observations[: taken + 1]).all()
+            and np.isfinite(rewards[:taken]).all()
+        ):
+            self.stats.nonfinite_dropped += 1
+            return None
         self.stats.qp_status = dict(self.steer.failures)
+        self.stats.soft_violations = self.steer.soft_violations
         if taken == 0:
             self.stats.empty_extensions += 1
             return None

@@ -35,6 +35,37 @@ that is three small matrix-vector products and one PIQP solve, which dominates
 is not a constraint) have their rows dropped; a one-sided infinite bound is passed
 to PIQP as ``±inf``, which PIQP supports.  Action bounds are PIQP's variable box
 bounds.
+
+**Soft state constraints** (``state_constraints="soft"``).  With hard bounds the QP
+is primal infeasible whenever the model cannot keep the predicted states in the box
+(an unstable linearisation over the horizon, or a start already outside it), and
+:meth:`MPCSteer.solve` returns ``None``.  The soft variant adds one slack
+``s_d >= 0`` per bounded state component ``d``, shared by all stages, in units of
+the component's range ``r_d = x_max_d - x_min_d`` (``1`` where one side is
+infinite)::
+
+    x_min_d - r_d s_d <= x_{k,d} <= x_max_d + r_d s_d     (k = 1..L)
+    cost  + ρ Σ_d s_d + ½ ρ₂ Σ_d s_d²
+
+The decision vector is ``(s, U)``.  Because the normalised state weights are
+``Q = 1 / r²``, a violation of one range then costs ``ρ`` in the same units as a
+stage deviation of one range, so one ``ρ`` (``slack_weight``, default ``1e4``) suits
+every env.  It is an *exact* (L1 in ``s``, i.e. L∞-over-the-horizon in the
+violation) penalty: if the hard QP is feasible and, for each bounded ``d``,
+``ρ > r_d Σ_k (λ^l_{k,d} + λ^u_{k,d})`` (the hard QP's multipliers of that
+component, summed over the stages), the soft QP has ``s = 0`` and the hard
+solution; ``ρ₂`` (``slack_weight_quadratic``, default ``0``) does not change that
+(its gradient vanishes at ``s = 0``) and only makes the infeasible case strictly
+convex in ``s``.  Where the hard QP is infeasible, the soft one trades ``ρ`` times
+the peak violation of each component (over the stages and both sides, in range
+units) against the tracking cost; with ``ρ`` large against that cost this is the
+plan of least peak violation.  A two-sided bound takes two rows per stage (the
+slack enters the two sides with opposite signs), a one-sided bound one row; the
+per-step path is unchanged (the slack parts of ``P``, ``G`` and ``c`` are
+constant).  A slack per (stage, component) would be an L1-over-the-horizon
+penalty with ``ρ > r_d max_k λ_{k,d}``, but it makes the QP ``L·n_b`` variables
+larger and PIQP 2.5x (h = 10) to 4.5x (h = 20) slower on the Acrobot, for the
+same first action in the cases tried.
 """
 
 from __future__ import annotations
@@ -47,7 +78,7 @@ import numpy as np
 import piqp
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["MPCSettings", "MPCSteer"]
+__all__ = ["STATE_CONSTRAINTS", "MPCSettings", "MPCSteer"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +95,9 @@ class MPCSettings:
         eps_abs: PIQP absolute tolerance.
         eps_rel: PIQP relative tolerance.
         max_iter: PIQP iteration limit.
+        state_constraints: ``"hard"`` or ``"soft"`` (see :class:`MPCSteer`).
+        slack_weight: ``ρ``, linear weight of the soft-constraint slacks.
+        slack_weight_quadratic: ``ρ₂``, quadratic weight of the slacks.
     """
 
     horizon: int = 10
@@ -73,6 +107,13 @@ class MPCSettings:
     eps_abs: float = 1e-7
     eps_rel: float = 1e-7
     max_iter: int = 100
+    state_constraints: str = "hard"
+    slack_weight: float = 1e4
+    slack_weight_quadratic: float = 0.0
+
+
+STATE_CONSTRAINTS = ("hard", "soft")
+"""Values of ``state_constraints`` that :class:`MPCSteer` accepts."""
 
 
 def _weight(value: ArrayLike, dim: int, name: str) -> NDArray[np.float64]:
@@ -150,7 +191,16 @@ class MPCSteer:
         last_status: Name of the status of the latest solve (``None`` before any).
         last_actions: The latest solution ``(a_0, ..., a_{L-1})``, shape ``(L, m)``,
             not clipped (``None`` before a successful solve).
+        state_constraints: ``"hard"`` or ``"soft"``.
+        last_slack: Largest slack of the latest successful solve, in units of the
+            range of its component (``0.0`` with hard constraints or before any).
+        soft_violations: Count of successful solves whose largest slack exceeded
+            :attr:`slack_tol` (always ``0`` with hard constraints).
+        slack_tol: Threshold of :attr:`soft_violations` (range units; ``1e-6``, may
+            be set per instance).
     """
+
+    slack_tol: float = 1e-6
 
     def __init__(
         self,
@@ -167,6 +217,9 @@ class MPCSteer:
         eps_rel: float = 1e-7,
         max_iter: int = 100,
         solver_options: Mapping[str, bool | int | float] | None = None,
+        state_constraints: str = "hard",
+        slack_weight: float = 1e4,
+        slack_weight_quadratic: float = 0.0,
     ) -> None:
         """Create the solvers.
 
@@ -186,6 +239,15 @@ class MPCSteer:
             max_iter: PIQP iteration limit.
             solver_options: Further ``piqp.Settings`` attributes to set, by name
                 (e.g. ``{"preconditioner_iter": 3}``); an unknown name raises.
+            state_constraints: ``"hard"``: the state box is a constraint and a
+                problem that cannot meet it fails (``solve`` returns ``None``);
+                ``"soft"``: exact-penalty slacks (module docstring), so an
+                infeasible box yields the least-violation plan.
+            slack_weight: ``ρ > 0``, cost per unit of slack (one range of the
+                component, in the units of the cost with normalised ``Q``); must
+                exceed the constraint multipliers for exactness.  Soft only.
+            slack_weight_quadratic: ``ρ₂ >= 0``, quadratic slack weight
+                ``½ ρ₂ s²``; keeps exactness.  Soft only.
 
         Raises:
             ValueError: On inconsistent shapes, invalid values or an unknown
@@ -212,10 +274,6 @@ class MPCSteer:
         self._bounded = np.flatnonzero(np.isfinite(self._x_min) | np.isfinite(self._x_max))
         h = self.horizon
         self._r_bar = np.kron(np.eye(h), r)  # (hm, hm); leading blocks for each L
-        self._x_l = np.tile(self._u_min, h)
-        self._x_u = np.tile(self._u_max, h)
-        self._x_min_tiled = np.tile(self._x_min[self._bounded], h)
-        self._x_max_tiled = np.tile(self._x_max[self._bounded], h)
         lag = np.arange(h)[:, None] - np.arange(h)[None, :]
         self._lag_index = np.where(lag >= 0, lag + 1, 0)  # into [0, G^0 H, G^1 H, ...]
         self._prefix = np.tri(h, h, -1)  # prefix[L-1, k] = 1 for stages k < L-1
@@ -224,6 +282,18 @@ class MPCSteer:
                 raise ValueError(f"{name} must be positive, got {val}")
         if int(max_iter) != max_iter or max_iter < 1:
             raise ValueError(f"max_iter must be a positive integer, got {max_iter}")
+        if state_constraints not in STATE_CONSTRAINTS:
+            raise ValueError(
+                f"state_constraints must be 'hard' or 'soft', got {state_constraints!r}"
+            )
+        if not (math.isfinite(slack_weight) and slack_weight > 0):
+            raise ValueError(f"slack_weight must be a finite number > 0, got {slack_weight}")
+        if not (math.isfinite(slack_weight_quadratic) and slack_weight_quadratic >= 0):
+            raise ValueError(
+                f"slack_weight_quadratic must be a finite number >= 0, got {slack_weight_quadratic}"
+            )
+        self.state_constraints = state_constraints
+        self._setup_rows(float(slack_weight), float(slack_weight_quadratic))
         options: dict[str, bool | int | float] = {
             "eps_abs": float(eps_abs),
             "eps_rel": float(eps_rel),
@@ -250,6 +320,50 @@ class MPCSteer:
         self.failures: dict[str, int] = {}
         self.last_status: str | None = None
         self.last_actions: NDArray[np.float64] | None = None
+        self.last_slack = 0.0
+        self.soft_violations = 0
+
+    def _setup_rows(self, rho: float, rho2: float) -> None:
+        """The constant parts of the constraint rows, variable bounds and buffers.
+
+        Decision vector ``(s, U)`` with ``ns`` slacks first (``ns = 0`` for hard
+        constraints), so that the horizon-``L`` data are leading blocks.  Per stage
+        the rows are, hard: the bounded components (two-sided rows); soft: the
+        components with a finite upper bound, then those with a finite lower bound
+        (one-sided rows, slack column ``-r_d`` resp. ``+r_d``).
+        """
+        h, m = self.horizon, self.action_dim
+        lo, hi, b = self._x_min, self._x_max, self._bounded
+        if self.state_constraints == "soft" and b.size:
+            upper, lower = np.flatnonzero(np.isfinite(hi)), np.flatnonzero(np.isfinite(lo))
+            rows = np.concatenate([upper, lower])
+            width = hi[b] - lo[b]
+            scale = np.where(np.isfinite(width) & (width > 0), width, 1.0)
+            slot = np.searchsorted(b, rows)  # slack of each row's component
+            block = np.zeros((rows.size, b.size))
+            block[np.arange(rows.size), slot] = np.where(
+                np.arange(rows.size) < upper.size, -scale[slot], scale[slot]
+            )
+            row_lo = np.concatenate([np.full(upper.size, -np.inf), lo[lower]])
+            row_hi = np.concatenate([hi[upper], np.full(lower.size, np.inf)])
+            ns = b.size
+        else:
+            rows, row_lo, row_hi, ns = b, lo[b], hi[b], 0
+            block = np.zeros((b.size, 0))
+        self._rows = rows
+        self._ns = ns
+        self._row_lo_tiled = np.tile(row_lo, h)
+        self._row_hi_tiled = np.tile(row_hi, h)
+        nv = ns + h * m
+        self._x_l = np.concatenate([np.zeros(ns), np.tile(self._u_min, h)])
+        self._x_u = np.concatenate([np.full(ns, np.inf), np.tile(self._u_max, h)])
+        # Buffers, slack parts constant: the Hessians, the constraint matrix, c.
+        self._hess = np.zeros((h, nv, nv))
+        self._hess[:, np.arange(ns), np.arange(ns)] = rho2
+        self._g_all = np.zeros((h * rows.size, nv))
+        self._g_all[:, :ns] = np.tile(block, (h, 1))
+        self._c_buf = np.empty(nv)
+        self._c_buf[:ns] = rho
 
     @classmethod
     def from_settings(
@@ -273,6 +387,9 @@ class MPCSteer:
             eps_abs=settings.eps_abs,
             eps_rel=settings.eps_rel,
             max_iter=settings.max_iter,
+            state_constraints=settings.state_constraints,
+            slack_weight=settings.slack_weight,
+            slack_weight_quadratic=settings.slack_weight_quadratic,
         )
 
     def set_model(
@@ -333,18 +450,20 @@ class MPCSteer:
         yt = zt[:, :, :lm_all].transpose(0, 2, 1) @ zt
         allq = (self._prefix @ yq.reshape(h, -1) + yt.reshape(h, -1)).reshape(yq.shape)
         hess = allq[:, :, :lm_all] + self._r_bar
-        self._hess = hess + hess.transpose(0, 2, 1)  # 2 (SuᵀQ̄Su + R̄), exactly symmetric
+        ns = self._ns
+        # 2 (SuᵀQ̄Su + R̄), exactly symmetric, after the (constant) slack block.
+        np.add(hess, hess.transpose(0, 2, 1), out=self._hess[:, ns:, ns:])
         self._kx = 2.0 * allq[:, :, lm_all : lm_all + n]  # (h, hm, n): c = kx δx0 + kc
         self._kc = 2.0 * allq[:, :, lm_all + n]  # (h, hm)
 
-        b = self._bounded
-        nb = b.shape[0]
-        if nb:
-            self._su_b = su[:, b, :].reshape(h * nb, lm_all)
-            self._sx_b = sx[:, b, :].reshape(h * nb, n)
-            offset = (xl[b] + w[:, b]).reshape(h * nb)
-            self._lo = self._x_min_tiled - offset
-            self._hi = self._x_max_tiled - offset
+        rows = self._rows
+        nr = rows.shape[0]
+        if nr:
+            self._g_all[:, ns:] = su[:, rows, :].reshape(h * nr, lm_all)
+            self._sx_b = sx[:, rows, :].reshape(h * nr, n)
+            offset = (xl[rows] + w[:, rows]).reshape(h * nr)
+            self._lo = self._row_lo_tiled - offset
+            self._hi = self._row_hi_tiled - offset
         self._version += 1
         self._has_model = True
 
@@ -376,23 +495,26 @@ class MPCSteer:
             self.failures["NON_FINITE_STATE"] = self.failures.get("NON_FINITE_STATE", 0) + 1
             return None
         i = L - 1
-        lm = L * self.action_dim
+        m, ns = self.action_dim, self._ns
+        nv = ns + L * m  # (s, a_0, ..., a_{L-1})
         solver = self._solvers[i]
-        c = self._kx[i, :lm] @ x0 + self._kc[i, :lm]
-        nb = self._bounded.shape[0]
+        c = self._c_buf[:nv]  # c[:ns] = ρ, constant
+        np.matmul(self._kx[i, : nv - ns], x0, out=c[ns:])
+        c[ns:] += self._kc[i, : nv - ns]
+        nr = L * self._rows.shape[0]
         h_l = h_u = None
-        if nb:
-            t = self._sx_b[: L * nb] @ x0
-            h_l, h_u = self._lo[: L * nb] - t, self._hi[: L * nb] - t
+        if nr:
+            t = self._sx_b[:nr] @ x0
+            h_l, h_u = self._lo[:nr] - t, self._hi[:nr] - t
         if self._solver_version[i] == self._version:
             solver.update(c=c, h_l=h_l, h_u=h_u)
         else:  # first solve of this L for the current model: load P and G as well
-            hess = np.asfortranarray(self._hess[i, :lm, :lm])
-            gmat = np.asfortranarray(self._su_b[: L * nb, :lm]) if nb else None
+            hess = np.asfortranarray(self._hess[i, :nv, :nv])
+            gmat = np.asfortranarray(self._g_all[:nr, :nv]) if nr else None
             if self._is_setup[i]:
                 solver.update(P=hess, c=c, G=gmat, h_l=h_l, h_u=h_u)
             else:
-                x_l, x_u = self._x_l[:lm], self._x_u[:lm]
+                x_l, x_u = self._x_l[:nv], self._x_u[:nv]
                 solver.setup(hess, c, None, None, gmat, h_l, h_u, x_l, x_u)
                 self._is_setup[i] = True
             self._solver_version[i] = self._version
@@ -404,5 +526,8 @@ class MPCSteer:
             return None
         self.last_status = "PIQP_SOLVED"
         x = np.array(solver.result.x)
-        self.last_actions = x.reshape(L, self.action_dim)
-        return np.minimum(np.maximum(x[: self.action_dim], self._u_min), self._u_max)
+        if ns:
+            self.last_slack = slack = max(float(x[:ns].max()), 0.0)
+            self.soft_violations += slack > self.slack_tol
+        self.last_actions = x[ns:].reshape(L, m)
+        return np.minimum(np.maximum(x[ns : ns + m], self._u_min), self._u_max)

@@ -164,17 +164,18 @@ def test_infeasible_start_returns_none_and_is_counted() -> None:
     assert steer.failures["NON_FINITE_STATE"] == 1 and steer.last_status == "NON_FINITE_STATE"
 
 
-def test_solver_reuse_across_models_matches_fresh_solver() -> None:
+@pytest.mark.parametrize("mode", ["hard", "soft"])
+def test_solver_reuse_across_models_matches_fresh_solver(mode: str) -> None:
     # Models with different (G, H) -- as for a nonlinear env linearised at new targets --
     # so a solver still holding the previous model's Hessian / constraints would differ.
-    reused = _steer(horizon=10)
+    reused = _steer(horizon=10, state_constraints=mode)
     rng = np.random.default_rng(0)
     for stiffness, gain in [(0.0, 1.0), (2.0, 0.6), (-1.5, 1.4), (0.0, 1.0)]:
         a = np.array([[0.0, 1.0], [-stiffness, -0.3]])
         target = rng.uniform([-2.0, -1.0], [2.0, 1.0])
         c = a @ target  # f(target, 0) for d/dt x = A x + B u
         G, H, g = affine_discretize(a, gain * B, c, DT)
-        fresh = _steer(horizon=10)
+        fresh = _steer(horizon=10, state_constraints=mode)
         for steer in (reused, fresh):
             steer.set_model(G, H, g, target, [0.0], target)
         for L in (10, 7, 3, 1, 10):
@@ -214,3 +215,122 @@ def test_settings_and_validation() -> None:
     with pytest.raises(ValueError, match="bounds"):
         MPCSteer(5, Q, Q_L, R, X_MAX, X_MIN, [-1.0], [1.0])
     assert _steer(solver_options={"preconditioner_iter": 3}) is not None
+    with pytest.raises(ValueError, match="state_constraints must be 'hard' or 'soft'"):
+        _steer(state_constraints="Soft")
+    with pytest.raises(ValueError, match="state_constraints must be 'hard' or 'soft'"):
+        MPCSteer.from_settings(MPCSettings(state_constraints="none"), X_MIN, X_MAX, [-1], [1])
+    with pytest.raises(ValueError, match="slack_weight must be"):
+        _steer(state_constraints="soft", slack_weight=0.0)
+    with pytest.raises(ValueError, match="slack_weight_quadratic must be"):
+        _steer(state_constraints="soft", slack_weight_quadratic=-1.0)
+    soft = MPCSteer.from_settings(
+        MPCSettings(state_constraints="soft", slack_weight=5.0), X_MIN, X_MAX, [-1.0], [1.0]
+    )
+    assert soft.state_constraints == "soft" and soft.soft_violations == 0
+    assert soft.last_slack == 0.0
+
+
+# --- soft state constraints -----------------------------------------------------------
+
+
+def _plan_states(start, actions) -> np.ndarray:
+    """x_1..x_L of the true plant under a plan (the model is exact for the DI)."""
+    x, xs = np.asarray(start, dtype=float), []
+    for a in np.asarray(actions).reshape(-1):
+        x = G_TRUE @ x + H_TRUE[:, 0] * a
+        xs.append(x)
+    return np.array(xs)
+
+
+@pytest.mark.parametrize("x_min", [X_MIN, np.array([-np.inf, -2.5])])
+def test_soft_equals_hard_when_feasible(x_min) -> None:
+    # Random feasible problems, many with the speed limit active.  The weights of this
+    # file are not normalised (Q = 1, Q_L = 1000 against 1/range² = 1/25 for v), so the
+    # multipliers reach ~1e4 and rho must be larger than the default (see the test below).
+    hard = _steer(x_min=x_min)
+    soft = _steer(x_min=x_min, state_constraints="soft", slack_weight=1e6)
+    rng = np.random.default_rng(0)
+    active = 0
+    for _ in range(60):
+        sign = rng.choice([-1.0, 1.0])
+        start = np.array([rng.uniform(-4, 4), sign * rng.uniform(0.0, 2.5)])
+        target = np.array([start[0] + sign * rng.uniform(0.5, 5), sign * rng.uniform(2.0, 2.5)])
+        L = int(rng.integers(1, 16))
+        _set_target(hard, target)
+        _set_target(soft, target)
+        a_hard, a_soft = hard.solve(L, start - target), soft.solve(L, start - target)
+        assert a_hard is not None and a_soft is not None
+        np.testing.assert_allclose(a_soft, a_hard, atol=1e-5)
+        np.testing.assert_allclose(soft.last_actions, hard.last_actions, atol=1e-5)
+        assert soft.last_slack < 1e-7
+        active += np.abs(_plan_states(start, hard.last_actions)[:, 1]).max() > 2.5 - 1e-5
+    assert active >= 10  # the velocity constraint binds in a good share of the problems
+    assert soft.soft_violations == 0 and soft.failures == {} and hard.failures == {}
+    assert hard.last_slack == 0.0 and hard.soft_violations == 0
+
+
+def test_soft_is_exact_above_the_multiplier_threshold() -> None:
+    # Exact-penalty theory: with one slack per component, in units of its range r_d,
+    # the soft QP reproduces the hard one iff rho > max_d r_d Σ_k λ_{k,d}.
+    start, target = np.array([0.0, 2.0]), np.array([3.6, 2.5])  # speed limit active
+    hard = _steer()
+    _set_target(hard, target)
+    assert hard.solve(15, start - target) is not None
+    res = hard._solvers[14].result  # two-sided rows (p, v) per stage
+    lam = (np.abs(res.z_l) + np.abs(res.z_u)).reshape(15, 2) * (X_MAX - X_MIN)
+    threshold = lam.sum(axis=0).max()
+    assert threshold > 1.0
+    above = _steer(state_constraints="soft", slack_weight=3.0 * threshold)
+    below = _steer(state_constraints="soft", slack_weight=0.5 * threshold)
+    for steer in (above, below):
+        _set_target(steer, target)
+        assert steer.solve(15, start - target) is not None
+    # (rho is only ~40 here, so PIQP's 1e-7 tolerances leave ~1e-5 in the flat part.)
+    np.testing.assert_allclose(above.last_actions, hard.last_actions, atol=5e-5)
+    assert above.last_slack < 1e-7 and above.soft_violations == 0
+    # Below: a cheaper plan that overshoots the speed limit, by exactly r_v * slack.
+    assert below.last_slack > 1e-4 and below.soft_violations == 1
+    assert np.abs(below.last_actions - hard.last_actions).max() > 1e-2
+    v_peak = _plan_states(start, below.last_actions)[:, 1].max()
+    assert v_peak - X_MAX[1] == pytest.approx(5.0 * below.last_slack, rel=1e-4)
+
+
+def test_soft_returns_least_violation_action_where_hard_is_infeasible() -> None:
+    target = np.array([0.5, 0.5])
+    hard, soft = _steer(), _steer(state_constraints="soft")
+    for steer in (hard, soft):
+        _set_target(steer, target)
+    # v = 3 > 2.5: the first predicted state violates the speed limit whatever u is.
+    start = np.array([0.0, 3.0])
+    assert hard.solve(15, start - target) is None
+    assert sum(hard.failures.values()) == 1
+    a = soft.solve(15, start - target)
+    assert a is not None and soft.last_status == "PIQP_SOLVED" and soft.failures == {}
+    assert -1.0 <= a[0] <= 1.0
+    assert a[0] == pytest.approx(-1.0, abs=1e-6)  # full braking
+    # Least peak violation: v_1 = 3 - 0.1 = 2.9, 0.4 over, in units of the range 5.
+    assert soft.last_slack == pytest.approx(0.4 / 5.0, abs=1e-6)
+    assert soft.soft_violations == 1
+    # Position: at p = 9.9 moving at 2.5 m/s the car overshoots p = 10 by 2.525 m at
+    # best (full braking for 1.5 s), 2.525 / 20 in units of the position range.
+    start = np.array([9.9, 2.5])
+    assert hard.solve(15, start - target) is None
+    a = soft.solve(15, start - target)
+    assert a is not None and a[0] == pytest.approx(-1.0, abs=1e-6)
+    assert soft.last_slack == pytest.approx(2.525 / 20.0, abs=1e-6)
+    assert soft.soft_violations == 2
+    # Closed loop from v = 3: brakes back into the box; the count only grows while
+    # the predicted violation is positive.
+    soft.soft_violations = 0
+    x = np.array([0.0, 3.0])
+    for L in range(15, 0, -1):
+        a = soft.solve(L, x - target)
+        assert a is not None
+        x = G_TRUE @ x + H_TRUE @ a
+    assert soft.soft_violations == 4  # from v = 3.0, 2.9, 2.8, 2.7 (v_1 > 2.5); then 0
+    assert abs(x[1]) <= 2.5 and soft.last_slack < 1e-7
+    # A feasible start right after: the slack is back at zero, hard agrees.
+    for steer in (hard, soft):
+        assert steer.solve(15, np.zeros(2) - target) is not None
+    np.testing.assert_allclose(soft.last_actions, hard.last_actions, atol=1e-5)
+    assert soft.last_slack < 1e-7
