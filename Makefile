@@ -24,8 +24,10 @@ $(ALL_STAMP): pyproject.toml $(CONSTRAINTS) | $(PY)
 	$(PY) -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -e '.[bench,dev]'
 	touch $@ $(CORE_STAMP)
 
+# The main job. Same seed, same dataset: a rerun replaces it (RUN_ARGS= to refuse instead).
+RUN_ARGS ?= --overwrite
 run: $(CORE_STAMP)
-	$(PY) -m pps_explore.envs
+	$(VENV)/bin/pps-explore --env Acrobot-cont --steps 1e5 $(RUN_ARGS)
 
 test: $(ALL_STAMP)
 	$(VENV)/bin/ruff check .

@@ -33,7 +33,9 @@ CASES = [  # (writer, episodes, steps per episode)
     ("minari-hdf5", 10_000, 10),
     ("minari-hdf5", 5_000, 20),
     ("minari-arrow", 1_000, 10),
-    ("minari-arrow", 10_000, 10),
+    ("minari-arrow", 3_000, 10),
+    # ("minari-arrow", 10_000, 10) was stopped after 25 minutes (2026-12-12): Arrow's
+    # per-episode cost grows with the number of episodes already written.
 ]
 
 

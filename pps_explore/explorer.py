@@ -206,6 +206,8 @@ class PlannerExplorer:
             extensions.append(ext)
             if progress is not None:
                 progress(ext)
+        self.timings = {"explore_s": self.wall_time}
+        start = time.perf_counter()
         reached = np.concatenate([e.states[1:] for e in extensions])
         cov = coverage(reached, self.base.state_space.low, self.base.state_space.high)
         self.last_coverage = cov
@@ -220,7 +222,9 @@ class PlannerExplorer:
             "state_space_low": np.asarray(self.base.state_space.low).tolist(),
             "state_space_high": np.asarray(self.base.state_space.high).tolist(),
         }
-        return write_dataset(
+        self.timings["coverage_s"] = time.perf_counter() - start
+        start = time.perf_counter()
+        dataset = write_dataset(
             dataset_id,
             (self.to_episode(e) for e in extensions),
             env=self.env,
@@ -236,3 +240,5 @@ class PlannerExplorer:
             metadata=metadata,
             overwrite=overwrite,
         )
+        self.timings["write_s"] = time.perf_counter() - start
+        return dataset

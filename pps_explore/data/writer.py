@@ -200,27 +200,72 @@ def write_dataset(
     return minari.load_dataset(dataset_id)
 
 
+class _LowLevelWriter:
+    """Create datasets and attributes through h5py's low-level API.
+
+    h5py's high-level ``create_dataset`` / ``attrs[...] =`` cost ~40-60 µs each in
+    Python; a PPS episode needs seven datasets and eight attributes, so writing them
+    through ``h5py.h5d`` / ``h5py.h5a`` with cached type and space objects is ~4x
+    faster. The file is the same as with the high-level API.
+    """
+
+    def __init__(self) -> None:
+        self._types: dict[np.dtype, Any] = {}
+        self._spaces: dict[tuple[int, ...], Any] = {}
+
+    def _type(self, dtype: np.dtype) -> Any:
+        tid = self._types.get(dtype)
+        if tid is None:
+            tid = self._types[dtype] = h5py.h5t.py_create(dtype, logical=True)
+        return tid
+
+    def _space(self, shape: tuple[int, ...]) -> Any:
+        sid = self._spaces.get(shape)
+        if sid is None:
+            sid = h5py.h5s.create(h5py.h5s.SCALAR) if shape == () else h5py.h5s.create_simple(shape)
+            self._spaces[shape] = sid
+        return sid
+
+    def dataset(self, group: h5py.Group, name: str, data: NDArray[Any]) -> None:
+        arr = np.ascontiguousarray(data)
+        dset = h5py.h5d.create(
+            group.id, name.encode(), self._type(arr.dtype), self._space(arr.shape)
+        )
+        dset.write(h5py.h5s.ALL, h5py.h5s.ALL, arr)
+
+    def attribute(self, group: h5py.Group, name: str, value: Any) -> None:
+        if isinstance(value, str):  # variable-length UTF-8, as h5py's high-level API writes
+            group.attrs[name] = value
+            return
+        arr = np.array(value, order="C")  # (not ascontiguousarray: it makes scalars 1-D)
+        attr = h5py.h5a.create(
+            group.id, name.encode(), self._type(arr.dtype), self._space(arr.shape)
+        )
+        attr.write(arr)
+
+
 def _write_episodes(path: Path, episodes: Iterable[Episode]) -> tuple[int, int]:
     """Write Minari's HDF5 episode layout; returns ``(total_steps, total_episodes)``."""
     total_steps = 0
     count = 0
+    low = _LowLevelWriter()
     with h5py.File(path, "w", track_order=True, libver="latest") as f:
-        for count, ep in enumerate(episodes, start=1):  # noqa: B007 - count is used after
-            i = count - 1
+        for i, ep in enumerate(episodes):
             group = f.create_group(f"episode_{i}")
-            group.attrs["id"] = i
-            group.attrs["total_steps"] = ep.total_steps
+            low.attribute(group, "id", np.int64(i))
+            low.attribute(group, "total_steps", np.int64(ep.total_steps))
             for key, value in ep.metadata.items():
-                group.attrs[key] = value
-            group.create_dataset("observations", data=ep.observations)
-            group.create_dataset("actions", data=ep.actions)
-            group.create_dataset("rewards", data=ep.rewards)
-            group.create_dataset("terminations", data=ep.terminations)
-            group.create_dataset("truncations", data=ep.truncations)
+                low.attribute(group, key, value)
+            low.dataset(group, "observations", ep.observations)
+            low.dataset(group, "actions", ep.actions)
+            low.dataset(group, "rewards", ep.rewards)
+            low.dataset(group, "terminations", ep.terminations)
+            low.dataset(group, "truncations", ep.truncations)
             infos = group.create_group("infos")
             for key, value in ep.infos.items():
-                infos.create_dataset(key, data=value)
+                low.dataset(infos, key, value)
             total_steps += ep.total_steps
+            count = i + 1
     if count == 0:
         raise ValueError("no episodes to write")
     return total_steps, count

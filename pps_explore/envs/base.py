@@ -84,10 +84,7 @@ class JaxODEEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         periods = [np.nan if p is None else float(p) for p in self.wrap_periods]
         self._periods = np.asarray(periods, dtype=np.float64)
         self._wrapped = ~np.isnan(self._periods)
-        self._any_wrapped = bool(self._wrapped.any())
-        self._fold_period = np.where(self._wrapped, self._periods, 0.0)
-        self._fold_half = self._fold_period / 2
-        self._fold_divisor = np.where(self._wrapped, self._periods, 1.0)
+        self._fold = [(int(j), float(self._periods[j])) for j in np.flatnonzero(self._wrapped)]
         self._n = low.shape[0]
         self._step_fn, self._linearize_fn, self._ode_fn = _compiled(type(self))
         self._state: NDArray[np.float64] | None = None
@@ -196,10 +193,10 @@ class JaxODEEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         Returns:
             The differences.
         """
-        d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
-        if self._any_wrapped:
-            # d - P floor((d + P/2) / P) on wrapped dims; P = 0 (divisor 1) leaves others alone
-            d = d - self._fold_period * np.floor((d + self._fold_half) / self._fold_divisor)
+        d = np.subtract(a, b, dtype=np.float64)  # a new array: folded in place below
+        for j, period in self._fold:  # in place, one wrapped column at a time
+            col = d[..., j]
+            col -= period * np.floor(col * (1.0 / period) + 0.5)
         return d
 
     # --- helpers ---------------------------------------------------------------------

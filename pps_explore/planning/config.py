@@ -54,7 +54,7 @@ class PlannerConfig:
     slack_weight: float = 1e4
     sampler: str = "uniform"
     add_intermediate_nodes: bool = False
-    qp_eps: float = 1e-7
+    qp_eps: float = 1e-6
     qp_max_iter: int = 100
     seed: int = 0
 
@@ -125,13 +125,16 @@ class PlannerConfig:
         return cls.from_dict(json.loads(text))
 
 
-# Tuned per paper env (see docs/planner.md and baselines/results/horizon_sweep.*), keyed
-# by Gymnasium id so that planning never imports a concrete env.
+# Tuned per paper env by the horizon sweep (baselines/results/horizon_sweep.md, 10^5 steps):
+# coverage falls as the horizon grows (fewer, longer extensions), the cost per step
+# falls with it. Keyed by Gymnasium id so that planning never imports a concrete env.
 _DEFAULTS: dict[str, dict[str, Any]] = {
-    "pps_explore/DoubleIntegrator-v0": {"horizon": 10},
-    "pps_explore/PlanarArm-v0": {"horizon": 10},
-    "pps_explore/Acrobot-cont-v0": {"horizon": 10},
-    "pps_explore/MountainCar-cont-v0": {"horizon": 10},
+    "pps_explore/DoubleIntegrator-v0": {"horizon": 5},
+    "pps_explore/PlanarArm-v0": {"horizon": 5},
+    # hard velocity bounds make ~60 % of the Acrobot's first QPs infeasible (its
+    # linearisation is unstable over h dt): soft bounds are 10x faster and cover more
+    "pps_explore/Acrobot-cont-v0": {"horizon": 20, "state_constraints": "soft"},
+    "pps_explore/MountainCar-cont-v0": {"horizon": 20},
 }
 
 
