@@ -77,18 +77,12 @@ def run_case(writer: str, n: int, h: int) -> dict:
     dataset_id = f"bench/{writer}-v0"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        meta = dict.fromkeys(
+            ("algorithm_name", "author", "author_email", "code_permalink", "description"), "bench"
+        )
         start = time.perf_counter()
         if writer == "pps-hdf5":
-            write_dataset(
-                dataset_id,
-                eps,
-                env=env,
-                algorithm_name="bench",
-                author="bench",
-                author_email="bench",
-                code_permalink="bench",
-                description="bench",
-            )
+            write_dataset(dataset_id, eps, env=env, **meta)
         else:
             buffers = [
                 EpisodeBuffer(
@@ -106,12 +100,8 @@ def run_case(writer: str, n: int, h: int) -> dict:
                 dataset_id,
                 buffers,
                 env=env,
-                algorithm_name="bench",
-                author="bench",
-                author_email="bench",
-                code_permalink="bench",
-                description="bench",
                 data_format=writer.split("-")[1],
+                **meta,
             )
         write_s = time.perf_counter() - start
         start = time.perf_counter()

@@ -116,7 +116,7 @@ def summary(path: Path) -> str:
         wall = statistics.median(float(r["wall_s"]) for r in rows)
         empty = statistics.median(int(r["empty_extensions"]) for r in rows)
         lines.append(
-            f"| {env} | {h} | {sc} | {steps:.0e} | {len(rows)} | {statistics.median(cov):.1f} | "
+            f"| {env} | {h} | {sc} | {steps:,} | {len(rows)} | {statistics.median(cov):.1f} | "
             f"{q[2] - q[0]:.1f} | {PAPER_PPS.get(env, float('nan'))} | {wall:.1f} | {empty:.0f} |"
         )
     return "\n".join(lines)
@@ -126,7 +126,13 @@ def main(argv: list[str] | None = None) -> None:
     """Run the grid (or print the summary)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--envs", nargs="+", default=list(PAPER_PPS))
-    p.add_argument("--horizons", nargs="+", type=int, default=[10])
+    p.add_argument(
+        "--horizons",
+        nargs="+",
+        type=int,
+        default=None,
+        help="MPC horizons to try (default: the env's tuned default)",
+    )
     p.add_argument(
         "--constraints",
         nargs="+",
@@ -150,11 +156,12 @@ def main(argv: list[str] | None = None) -> None:
         if new_file:
             writer.writeheader()
         for env in args.envs:
-            for h in args.horizons:
+            from pps_explore import default_config, resolve_env_id
+
+            horizons = args.horizons or [default_config(resolve_env_id(env)).horizon]
+            for h in horizons:
                 for sc in args.constraints:
                     for seed in args.seeds:
-                        from pps_explore import default_config, resolve_env_id
-
                         resolved = sc or getattr(
                             default_config(resolve_env_id(env)), "state_constraints", "hard"
                         )

@@ -78,6 +78,9 @@ import numpy as np
 import piqp
 from numpy.typing import ArrayLike, NDArray
 
+_ROW_SCALE_FROM = 1e6
+"""Constraint rows whose largest coefficient or offset exceeds this are rescaled."""
+
 __all__ = ["STATE_CONSTRAINTS", "MPCSettings", "MPCSteer"]
 
 
@@ -361,7 +364,8 @@ class MPCSteer:
         self._hess = np.zeros((h, nv, nv))
         self._hess[:, np.arange(ns), np.arange(ns)] = rho2
         self._g_all = np.zeros((h * rows.size, nv))
-        self._g_all[:, :ns] = np.tile(block, (h, 1))
+        self._slack_block = np.tile(block, (h, 1))
+        self._g_all[:, :ns] = self._slack_block
         self._c_buf = np.empty(nv)
         self._c_buf[:ns] = rho
 
@@ -459,11 +463,23 @@ class MPCSteer:
         rows = self._rows
         nr = rows.shape[0]
         if nr:
-            self._g_all[:, ns:] = su[:, rows, :].reshape(h * nr, lm_all)
-            self._sx_b = sx[:, rows, :].reshape(h * nr, n)
+            gu = su[:, rows, :].reshape(h * nr, lm_all)
+            sxb = sx[:, rows, :].reshape(h * nr, n)
             offset = (xl[rows] + w[:, rows]).reshape(h * nr)
-            self._lo = self._row_lo_tiled - offset
-            self._hi = self._row_hi_tiled - offset
+            # Row equilibration. A linear model that is unstable over the horizon makes
+            # coefficients and bounds reach 1e30, which PIQP reads as infinite (it
+            # then drops the row and prints a warning). Dividing each row by its
+            # largest magnitude leaves the feasible set unchanged. Only rows beyond
+            # 1e6 are scaled, so well-posed problems (and their multipliers) are
+            # exactly those of the unscaled QP.
+            big = np.maximum(np.abs(gu).max(axis=1), np.abs(sxb).max(axis=1))
+            big = np.maximum(big, np.abs(offset))
+            scale = np.where(big > _ROW_SCALE_FROM, 1.0 / big, 1.0)
+            self._g_all[:, ns:] = gu * scale[:, None]
+            self._g_all[:, :ns] = self._slack_block * scale[:, None]
+            self._sx_b = sxb * scale[:, None]
+            self._lo = (self._row_lo_tiled - offset) * scale
+            self._hi = (self._row_hi_tiled - offset) * scale
         self._version += 1
         self._has_model = True
 

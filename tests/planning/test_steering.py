@@ -334,3 +334,41 @@ def test_soft_returns_least_violation_action_where_hard_is_infeasible() -> None:
         assert steer.solve(15, np.zeros(2) - target) is not None
     np.testing.assert_allclose(soft.last_actions, hard.last_actions, atol=1e-5)
     assert soft.last_slack < 1e-7
+
+
+@pytest.mark.parametrize("mode", ["hard", "soft"])
+def test_exploding_linear_model_rows_are_equilibrated(mode: str) -> None:
+    """An unstable model over the horizon (coefficients ~1e34) gives O(1) constraint rows.
+
+    PIQP treats bounds beyond 1e30 as infinite (it drops such rows), so rows whose
+    coefficients explode are divided by their largest magnitude; rows below 1e6 are
+    left exactly as they are.
+    """
+    a = np.array([[20.0, 1.0], [0.0, 20.0]])  # e^{20 * 4 s} ~ 5e34 over h = 20 steps
+    b = np.array([[0.0], [1.0]])
+    g, h, gv = affine_discretize(a, b, np.zeros(2), 0.2)
+    steer = MPCSteer(
+        20,
+        np.eye(2),
+        100 * np.eye(2),
+        [0.1],
+        [-10, -10],
+        [10, 10],
+        [-1.0],
+        [1.0],
+        state_constraints=mode,
+    )
+    steer.set_model(g, h, gv, np.zeros(2), np.zeros(1), np.zeros(2))
+    rows = np.abs(np.c_[steer._g_all, steer._sx_b])
+    assert np.abs(np.linalg.matrix_power(g, 20)).max() > 1e30  # the raw model does explode
+    assert rows.max() <= 1e6 + 1e-9
+    finite = np.isfinite(steer._lo)
+    assert (
+        np.abs(steer._lo[finite]).max() <= 1e6
+        and np.abs(steer._hi[np.isfinite(steer._hi)]).max() <= 1e6
+    )
+    # the first step's rows are moderate and unscaled: x_1 = G x_0 + H a_0
+    n_rows = steer._rows.shape[0]
+    np.testing.assert_allclose(steer._sx_b[:n_rows], g[steer._rows])
+    action = steer.solve(20, np.array([1e-3, -1e-3]))
+    assert action is None or -1.0 <= action[0] <= 1.0
