@@ -119,3 +119,16 @@ def test_bad_input_is_one_line_and_writes_nothing(args, message, minari_root) ->
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert "Traceback" not in out.stderr
     assert _datasets(minari_root) == []
+
+
+@pytest.mark.expensive
+def test_main_job_at_full_scale(minari_root) -> None:
+    """The README's main command, 10^5 transitions (about 30 s; `pytest -m expensive`)."""
+    out = _run(["--env", "Acrobot-cont", "--steps", "1e5", "--no-progress"], minari_root)
+    assert out.returncode == 0, out.stderr
+    assert "transitions   100000" in out.stdout
+    import minari
+
+    dataset = minari.load_dataset("pps/acrobot-cont/aqr-rrt-v0")
+    assert dataset.total_steps == 100_000
+    assert dataset.storage.metadata["coverage"] > 10.0  # 11.9 % median of 3 seeds, see docs
