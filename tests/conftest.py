@@ -1,7 +1,5 @@
 """Shared fixtures: every test writes Minari datasets into its own temporary root."""
 
-import os
-
 import pytest
 
 
@@ -11,9 +9,3 @@ def minari_root(tmp_path_factory, monkeypatch):
     root = tmp_path_factory.mktemp("minari")
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
     return root
-
-
-@pytest.fixture(autouse=True, scope="session")
-def _quiet_jax():
-    os.environ.setdefault("JAX_PLATFORMS", "cpu")
-    yield
