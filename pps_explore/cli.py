@@ -135,6 +135,11 @@ def main(argv: list[str] | None = None) -> None:
             warnings.simplefilter("ignore")
             env = gym.make(env_id)
         explorer = PlannerExplorer(env, config)
+    except OSError as exc:  # e.g. a Minari root that cannot be created or written
+        _fail(
+            f"cannot use the Minari dataset root ({exc.strerror or exc}: {exc.filename}); "
+            "set MINARI_DATASETS_PATH to a writable directory"
+        )
     except (ValueError, TypeError, gym.error.Error) as exc:
         _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
 

@@ -121,6 +121,15 @@ def test_bad_input_is_one_line_and_writes_nothing(args, message, minari_root) ->
     assert _datasets(minari_root) == []
 
 
+def test_unusable_dataset_root_is_one_line(tmp_path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    out = _run(["--env", "DoubleIntegrator", "--steps", "100"], blocker / "root", cwd=tmp_path)
+    assert out.returncode == 2
+    assert "MINARI_DATASETS_PATH" in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
 @pytest.mark.expensive
 def test_main_job_at_full_scale(minari_root) -> None:
     """The README's main command, 10^5 transitions (about 30 s; `pytest -m expensive`)."""
