@@ -72,6 +72,11 @@ class PlannerExplorer:
         self.planner = AQRRRT(self.base, env.action_space, self.config)
         self.blas_threads = blas_threads
         self.wall_time = 0.0
+        """Seconds spent in planning and env steps so far."""
+        self.last_coverage: float | None = None
+        """Coverage (percent) of the last :meth:`collect`."""
+        self.timings: dict[str, float] = {}
+        """Seconds of the last :meth:`collect` by phase (explore, coverage, write)."""
         self._started = False
 
     @property
