@@ -105,8 +105,50 @@ def _fail(message: str, code: int = 2) -> NoReturn:
     raise SystemExit(code)
 
 
+def validate_main(argv: list[str]) -> None:
+    """``pps-explore validate DATASET_ID``: replay every stored transition and check it."""
+    parser = _Parser(
+        prog="pps-explore validate",
+        description="Recover a dataset's env, replay every stored transition "
+        "(set_state + step) and check (reward, next observation, terminated) and the "
+        "Minari structure. Exits 1 and lists what differs if anything does.",
+    )
+    parser.add_argument("dataset_id", help="Minari dataset id, e.g. pps/acrobot-cont/aqr-rrt-v0")
+    args = parser.parse_args(argv)
+
+    import minari
+
+    from pps_explore.data.validate import validate_dataset
+    from pps_explore.data.writer import dataset_exists
+
+    try:
+        if not dataset_exists(args.dataset_id):
+            _fail(
+                f"dataset {args.dataset_id!r} not found in the Minari root "
+                "(MINARI_DATASETS_PATH); list them with: minari list local"
+            )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            report = validate_dataset(minari.load_dataset(args.dataset_id))
+    except (OSError, ValueError, TypeError) as exc:
+        _fail(f"cannot validate {args.dataset_id!r}: {str(exc).splitlines()[0]}")
+    if report.ok:
+        print(
+            f"ok: {args.dataset_id}: {report.transitions} transitions in {report.episodes} "
+            "episodes replay exactly"
+        )
+        return
+    for line in report.problems:
+        print(f"{args.dataset_id}: {line}", file=sys.stderr)
+    raise SystemExit(1)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Run the command."""
+    """Run the command (``pps-explore validate ...`` dispatches to :func:`validate_main`)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "validate":
+        validate_main(argv[1:])
+        return
     args = build_parser().parse_args(argv)
     started = time.perf_counter()
 

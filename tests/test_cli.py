@@ -141,3 +141,38 @@ def test_main_job_at_full_scale(minari_root) -> None:
     dataset = minari.load_dataset("pps/acrobot-cont/aqr-rrt-v0")
     assert dataset.total_steps == 100_000
     assert dataset.storage.metadata["coverage"] > 10.0  # 11.9 % median of 3 seeds, see docs
+
+
+def test_validate_accepts_a_dataset_and_names_what_differs(minari_root) -> None:
+    import h5py
+
+    made = _run(
+        [
+            "--env",
+            "MountainCar-cont",
+            "--steps",
+            "400",
+            "--dataset-id",
+            "val/mc/x-v0",
+            "--no-progress",
+        ],
+        minari_root,
+    )
+    assert made.returncode == 0, made.stderr
+    ok = _run(["validate", "val/mc/x-v0"], minari_root)
+    assert ok.returncode == 0, ok.stderr
+    assert "400 transitions" in ok.stdout and "replay exactly" in ok.stdout
+
+    path = minari_root / "val/mc/x-v0/data/main_data.hdf5"
+    with h5py.File(path, "a") as f:
+        f["episode_3/actions"][2] = -f["episode_3/actions"][2] + 0.5  # a tampered action
+        f["episode_5/rewards"][0] = 7.0  # a tampered reward
+    bad = _run(["validate", "val/mc/x-v0"], minari_root)
+    assert bad.returncode == 1
+    assert "episode 3 step 2: observation differs" in bad.stderr
+    assert "episode 5 step 0:" in bad.stderr and "reward" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+    missing = _run(["validate", "val/mc/nothing-v0"], minari_root)
+    assert missing.returncode == 2 and "not found" in missing.stderr
+    assert len(missing.stderr.strip().splitlines()) == 1
