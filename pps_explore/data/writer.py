@@ -157,7 +157,8 @@ def write_dataset(
     if env.spec is None:
         raise ValueError("write_dataset needs an env made by gymnasium.make (env.spec is None)")
     root = dataset_path("")
-    staging = root / f"{STAGING_PREFIX}{uuid.uuid4().hex}"
+    remove_stale_staging(root)
+    staging = root / f"{STAGING_PREFIX}{os.getpid()}-{uuid.uuid4().hex}"
     staging.mkdir(parents=True)
     try:
         storage = MinariStorage.new(
@@ -188,7 +189,7 @@ def write_dataset(
             create_namespace(namespace)
         final.parent.mkdir(parents=True, exist_ok=True)
         if final.exists():  # overwrite: move the old one aside first, then swap
-            trash = root / f"{STAGING_PREFIX}old-{uuid.uuid4().hex}"
+            trash = root / f"{STAGING_PREFIX}{os.getpid()}-old-{uuid.uuid4().hex}"
             os.rename(final, trash)
             os.rename(staging, final)
             shutil.rmtree(trash, ignore_errors=True)
@@ -242,6 +243,30 @@ class _LowLevelWriter:
             group.id, name.encode(), self._type(arr.dtype), self._space(arr.shape)
         )
         attr.write(arr)
+
+
+def remove_stale_staging(root: Path) -> list[Path]:
+    """Delete staging directories left by writers that died (e.g. ``kill -9``).
+
+    A staging directory is named after the writing process's pid; it is stale when no
+    process with that pid runs. Directories of live writers are left alone.
+
+    Returns:
+        The directories removed.
+    """
+    removed = []
+    for path in Path(root).glob(f"{STAGING_PREFIX}*"):
+        pid_text = path.name[len(STAGING_PREFIX) :].split("-", 1)[0]
+        if not pid_text.isdigit() or not path.is_dir():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+        except PermissionError:  # a live process of another user
+            continue
+    return removed
 
 
 def _write_episodes(path: Path, episodes: Iterable[Episode]) -> tuple[int, int]:
