@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> None:
     import gymnasium as gym
     from tqdm import tqdm
 
-    from pps_explore.data.writer import dataset_exists, dataset_path, validate_dataset_id
+    from pps_explore.data.writer import check_new_dataset_id, dataset_path
     from pps_explore.envs.registration import resolve_env_id
     from pps_explore.explorer import PlannerExplorer, default_dataset_id
     from pps_explore.planning.config import default_config
@@ -163,12 +163,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         env_id = resolve_env_id(args.env)
         dataset_id = args.dataset_id or default_dataset_id(env_id)
-        validate_dataset_id(dataset_id)
-        if dataset_exists(dataset_id) and not args.overwrite:
-            _fail(
-                f"dataset {dataset_id!r} already exists at {dataset_path(dataset_id)}; "
-                "add --overwrite to replace it or pick another --dataset-id"
-            )
+        check_new_dataset_id(dataset_id, args.overwrite)
         overrides = {"seed": args.seed}
         if args.horizon is not None:
             overrides["horizon"] = args.horizon
@@ -177,6 +172,8 @@ def main(argv: list[str] | None = None) -> None:
             warnings.simplefilter("ignore")
             env = gym.make(env_id)
         explorer = PlannerExplorer(env, config)
+    except FileExistsError as exc:
+        _fail(str(exc))
     except OSError as exc:  # e.g. a Minari root that cannot be created or written
         _fail(
             f"cannot use the Minari dataset root ({exc.strerror or exc}: {exc.filename}); "

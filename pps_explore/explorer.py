@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from pps_explore.data.writer import Episode, write_dataset
+from pps_explore.data.writer import Episode, check_new_dataset_id, write_dataset
 from pps_explore.envs.protocol import require_linearizable
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
@@ -196,16 +196,10 @@ class PlannerExplorer:
                 before exploring).
         """
         from pps_explore import __version__
-        from pps_explore.data.writer import dataset_exists, validate_dataset_id
 
         env_id = self.env.spec.id if self.env.spec is not None else type(self.base).__name__
         dataset_id = dataset_id or default_dataset_id(env_id)
-        validate_dataset_id(dataset_id)
-        if dataset_exists(dataset_id) and not overwrite:
-            raise FileExistsError(
-                f"dataset {dataset_id!r} already exists; pass overwrite=True "
-                "(CLI: --overwrite) or choose another id"
-            )
+        check_new_dataset_id(dataset_id, overwrite)  # before exploring, not after
         extensions = []
         for ext in self.explore(n_steps):
             extensions.append(ext)

@@ -107,6 +107,30 @@ def validate_dataset_id(dataset_id: str) -> None:
         )
 
 
+def check_new_dataset_id(dataset_id: str, overwrite: bool = False) -> Path:
+    """Validate ``dataset_id`` and refuse an existing one unless ``overwrite``.
+
+    Args:
+        dataset_id: Minari id.
+        overwrite: Whether an existing dataset may be replaced.
+
+    Returns:
+        The dataset's directory.
+
+    Raises:
+        ValueError: For an id Minari would reject.
+        FileExistsError: If the dataset exists and ``overwrite`` is false.
+    """
+    validate_dataset_id(dataset_id)
+    final = dataset_path(dataset_id)
+    if dataset_exists(dataset_id) and not overwrite:
+        raise FileExistsError(
+            f"dataset {dataset_id!r} already exists at {final}; pass overwrite=True "
+            "(CLI: --overwrite) or choose another id"
+        )
+    return final
+
+
 def write_dataset(
     dataset_id: str,
     episodes: Iterable[Episode],
@@ -147,13 +171,7 @@ def write_dataset(
     from minari.dataset.minari_storage import MinariStorage
     from minari.namespace import create_namespace, list_local_namespaces
 
-    validate_dataset_id(dataset_id)
-    final = dataset_path(dataset_id)
-    if (final / "data").exists() and not overwrite:
-        raise FileExistsError(
-            f"dataset {dataset_id!r} already exists at {final}; pass overwrite=True "
-            "(CLI: --overwrite) or choose another id"
-        )
+    final = check_new_dataset_id(dataset_id, overwrite)
     if env.spec is None:
         raise ValueError("write_dataset needs an env made by gymnasium.make (env.spec is None)")
     root = dataset_path("")
