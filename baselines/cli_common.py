@@ -1,0 +1,44 @@
+"""Argument parsing shared by the ``python -m baselines.<command>`` entry points.
+
+Every bad argument is one line on stderr and exit status 2, like ``pps-explore``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+from pps_explore.cli import parse_count
+
+__all__ = ["OneLineParser", "fail", "non_negative_int", "parse_count", "positive_int"]
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line (no usage block)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``prog: error: message`` and exit with status 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (``argparse`` type); accepts ``1e3``-style counts too."""
+    return parse_count(text)
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0, e.g. a seed (``argparse`` type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def fail(prog: str, message: str, code: int = 2) -> NoReturn:
+    """Print ``prog: error: message`` on stderr and exit with ``code``."""
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    raise SystemExit(code)
