@@ -24,7 +24,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 def positive_int(text: str) -> int:
     """An integer >= 1 (``argparse`` type); accepts ``1e3``-style counts too."""
-    return parse_count(text)
+    return parse_count(text, what="")
 
 
 def non_negative_int(text: str) -> int:

@@ -1,17 +1,20 @@
 """The ``pps-explore`` command: explore an env with AQR-RRT and write a Minari dataset.
 
 ``pps-explore --env Acrobot-cont --steps 1e5 [--seed S] [--dataset-id ID] [--horizon H]
-[--overwrite]``
+[--overwrite] [--resume] [--checkpoint-every SECONDS]``
+
+SIGINT/SIGTERM save a checkpoint and exit (130/143); ``--resume`` continues it.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import sys
 import time
 import warnings
-from typing import NoReturn
+from typing import Any, NoReturn
 
 MAX_STEPS = 10**9
 """Largest ``--steps`` accepted (a larger request is almost surely a typo)."""
@@ -25,24 +28,31 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def parse_count(text: str) -> int:
-    """Parse a step count such as ``1e5``, ``100000`` or ``100_000``.
+def parse_count(text: str, what: str = "steps") -> int:
+    """Parse a count such as ``1e5``, ``100000`` or ``100_000``.
+
+    Args:
+        text: The command-line value.
+        what: What is counted, for the error message (``""`` for nothing).
 
     Raises:
         argparse.ArgumentTypeError: Unless the value is a whole number in ``[1, 10^9]``.
     """
+    of = f" of {what}" if what else ""
     try:
         value = float(text.replace("_", ""))
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a whole number of steps such as 1e5 or 100000, got {text!r}"
+            f"expected a whole number{of} such as 1e5 or 100000, got {text!r}"
         ) from None
     if not math.isfinite(value) or value != int(value) or value < 1:
         raise argparse.ArgumentTypeError(
-            f"expected a positive whole number of steps such as 1e5, got {text!r}"
+            f"expected a positive whole number{of} such as 1e5, got {text!r}"
         )
     if value > MAX_STEPS:
-        raise argparse.ArgumentTypeError(f"{text} steps is more than the limit of 1e9")
+        raise argparse.ArgumentTypeError(
+            f"{text}{' ' + what if what else ''} is more than the limit of 1e9"
+        )
     return int(value)
 
 
@@ -54,6 +64,19 @@ def _positive_int(name: str, upper: int):
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
         if not 1 <= value <= upper:
             raise argparse.ArgumentTypeError(f"{name} must be in [1, {upper}], got {value}")
+        return value
+
+    return parse
+
+
+def _positive_float(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}")
         return value
 
     return parse
@@ -95,6 +118,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--overwrite", action="store_true", help="replace an existing dataset with the same id"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted run of this dataset from its checkpoint (same env, "
+        "seed and options; the result equals an uninterrupted run)",
+    )
+    parser.add_argument(
+        "--checkpoint-every",
+        type=_positive_float("--checkpoint-every"),
+        default=None,
+        metavar="SECONDS",
+        help="also save the checkpoint every SECONDS of exploration (SIGINT/SIGTERM always "
+        "save one)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -150,12 +187,22 @@ def main(argv: list[str] | None = None) -> None:
         validate_main(argv[1:])
         return
     args = build_parser().parse_args(argv)
-    started = time.perf_counter()
+    # From here on SIGINT/SIGTERM only set a flag, polled at safe points: before
+    # exploring (nothing written yet) and after every extension (checkpoint saved).
+    # A second signal stops at once.
+    from pps_explore.interrupts import DeferredSignals
 
+    with DeferredSignals(exit_on_second="pps-explore") as signals:
+        _explore(args, time.perf_counter(), signals)
+
+
+def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
+    """The command after its arguments were parsed."""
     import gymnasium as gym
     from tqdm import tqdm
 
-    from pps_explore.data.writer import check_new_dataset_id, dataset_path
+    from pps_explore.checkpoint import ExplorationInterrupted, checkpoint_path, load_checkpoint
+    from pps_explore.data.writer import check_free_space, check_new_dataset_id, dataset_path
     from pps_explore.envs.registration import resolve_env_id
     from pps_explore.explorer import PlannerExplorer, default_dataset_id
     from pps_explore.planning.config import default_config
@@ -172,9 +219,23 @@ def main(argv: list[str] | None = None) -> None:
             warnings.simplefilter("ignore")
             env = gym.make(env_id)
         explorer = PlannerExplorer(env, config)
+        checkpoint = checkpoint_path(dataset_id)
+        if args.resume:
+            saved = load_checkpoint(checkpoint)
+            saved.check_matches(env_id=env_id, config_json=config.to_json(), n_steps=args.steps)
+        elif checkpoint.exists() and not args.overwrite:
+            raise FileExistsError(
+                f"an interrupted run of {dataset_id!r} left a checkpoint at {checkpoint}: "
+                "pass --resume to continue it, or --overwrite to start afresh"
+            )
+        check_free_space(explorer.estimated_dataset_bytes(args.steps))
+    except FileNotFoundError as exc:
+        _fail(f"{exc}; run without --resume to start a new run")
     except FileExistsError as exc:
         _fail(str(exc))
     except OSError as exc:  # e.g. a Minari root that cannot be created or written
+        if exc.errno == errno.ENOSPC:
+            _fail(exc.strerror)
         _fail(
             f"cannot use the Minari dataset root ({exc.strerror or exc}: {exc.filename}); "
             "set MINARI_DATASETS_PATH to a writable directory"
@@ -182,8 +243,11 @@ def main(argv: list[str] | None = None) -> None:
     except (ValueError, TypeError, gym.error.Error) as exc:
         _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
 
+    if signals.received is not None:
+        _fail("interrupted before exploring; nothing was written", 128 + signals.received)
     bar = tqdm(
         total=args.steps,
+        initial=saved.steps_done if args.resume else 0,
         unit="step",
         unit_scale=True,
         disable=args.no_progress,
@@ -192,19 +256,33 @@ def main(argv: list[str] | None = None) -> None:
     )
 
     def progress(ext) -> None:
-        bar.update(ext.length)
+        bar.update(explorer.stats.transitions - bar.n)
         bar.set_postfix(nodes=explorer.tree_size, refresh=False)
 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # Minari's reminders about optional metadata
             dataset = explorer.collect(
-                args.steps, dataset_id, overwrite=args.overwrite, progress=progress
+                args.steps,
+                dataset_id,
+                overwrite=args.overwrite,
+                progress=progress,
+                checkpoint=checkpoint,
+                resume=args.resume,
+                checkpoint_every=args.checkpoint_every,
             )
+    except ExplorationInterrupted as exc:
+        bar.close()
+        _fail(f"interrupted: {exc}", exc.exit_code)
     except KeyboardInterrupt:
         bar.close()
         _fail("interrupted; no dataset was written", 130)
-    except (OSError, ValueError, RuntimeError) as exc:
+    except OSError as exc:
+        bar.close()
+        if exc.errno == errno.ENOSPC:
+            _fail(exc.strerror, 1)
+        _fail(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}", 1)
+    except (ValueError, RuntimeError) as exc:
         bar.close()
         _fail(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}", 1)
     bar.close()
@@ -220,7 +298,8 @@ def main(argv: list[str] | None = None) -> None:
         f"QP failures   {stats.qp_failures} extensions ended early, {stats.empty_extensions} "
         "targets without a feasible first step",
         f"coverage      {explorer.last_coverage:.1f} % of state-space bins",
-        f"wall time     {elapsed:.1f} s (planning and env steps {explorer.wall_time:.1f} s)",
+        f"wall time     {elapsed:.1f} s (planning and env steps {explorer.wall_time:.1f} s"
+        + (f", resumed at {saved.steps_done} steps)" if args.resume else ")"),
         'load it with  python -c "import minari; '
         f"ds = minari.load_dataset('{dataset_id}'); print(ds)\"",
     ]

@@ -3,16 +3,30 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import re
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from pps_explore.data.writer import Episode, check_new_dataset_id, write_dataset
+from pps_explore.checkpoint import (
+    DeferredSignals,
+    ExplorationInterrupted,
+    checkpoint_path,
+    load_checkpoint,
+    save_checkpoint,
+)
+from pps_explore.data.writer import (
+    Episode,
+    check_new_dataset_id,
+    estimated_size,
+    write_dataset,
+)
 from pps_explore.envs.protocol import require_linearizable
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
@@ -137,6 +151,25 @@ class PlannerExplorer:
                 remaining -= ext.length
                 yield ext
 
+    def estimated_dataset_bytes(self, n_steps: int, n_episodes: int | None = None) -> int:
+        """Disk space a dataset of ``n_steps`` transitions takes (an estimate, for checks).
+
+        Args:
+            n_steps: Transitions.
+            n_episodes: Episodes; default one per full-horizon extension.
+        """
+        if n_episodes is None:
+            n_episodes = -(-n_steps // self.config.horizon)
+        obs, act = self.env.observation_space, self.env.action_space
+        per_step = (
+            int(np.prod(obs.shape)) * np.dtype(obs.dtype).itemsize
+            + int(np.prod(act.shape)) * np.dtype(act.dtype).itemsize
+            + self.base.state_space.shape[0] * 8  # infos["state"], float64
+            + 8  # reward
+            + 2  # terminated, truncated
+        )
+        return estimated_size(n_steps, n_episodes, per_step)
+
     def to_episode(self, ext: Extension) -> Episode:
         """The Minari episode of one extension (the mapping of DESIGN.md)."""
         length = ext.length
@@ -176,8 +209,19 @@ class PlannerExplorer:
         author_email: str = "pps-explore@users.noreply.github.com",
         description: str | None = None,
         progress: Callable[[Extension], None] | None = None,
+        checkpoint: str | os.PathLike[str] | None = None,
+        resume: bool = False,
+        checkpoint_every: float | None = None,
     ) -> Any:
         """Explore for ``n_steps`` transitions and write them as a Minari dataset.
+
+        With ``checkpoint`` (or ``resume`` / ``checkpoint_every``, which imply the
+        default :func:`~pps_explore.checkpoint.checkpoint_path`), SIGINT and SIGTERM
+        no longer abort the run at once: the current extension is finished, a
+        checkpoint is saved and :class:`~pps_explore.checkpoint.ExplorationInterrupted`
+        is raised. ``resume=True`` continues from that checkpoint; the dataset then
+        equals the one an uninterrupted run writes, array for array. The checkpoint
+        is removed once the dataset is written.
 
         Args:
             n_steps: Number of transitions.
@@ -186,7 +230,14 @@ class PlannerExplorer:
             author: Minari ``author``.
             author_email: Minari ``author_email``.
             description: Minari ``description`` (a default names env, steps and seed).
-            progress: Called after every extension (e.g. to advance a progress bar).
+            progress: Called after every extension (e.g. to advance a progress bar;
+                ``explorer.stats.transitions`` counts the steps so far, restored ones
+                included).
+            checkpoint: Checkpoint file (``.npz``).
+            resume: Continue from the checkpoint (made with the same env, config and
+                at most ``n_steps`` steps) instead of starting afresh.
+            checkpoint_every: Also save the checkpoint every this many seconds of
+                exploration (against ``kill -9`` or a lost machine).
 
         Returns:
             The :class:`minari.MinariDataset`, re-read from disk.
@@ -194,17 +245,95 @@ class PlannerExplorer:
         Raises:
             FileExistsError: If the dataset exists and ``overwrite`` is false (checked
                 before exploring).
+            FileNotFoundError: ``resume`` without a checkpoint.
+            ValueError: ``resume`` from a checkpoint of another env or config, or of
+                more steps than ``n_steps``.
+            ExplorationInterrupted: SIGINT/SIGTERM with checkpointing on.
         """
         from pps_explore import __version__
 
         env_id = self.env.spec.id if self.env.spec is not None else type(self.base).__name__
         dataset_id = dataset_id or default_dataset_id(env_id)
         check_new_dataset_id(dataset_id, overwrite)  # before exploring, not after
-        extensions = []
-        for ext in self.explore(n_steps):
-            extensions.append(ext)
-            if progress is not None:
-                progress(ext)
+        if checkpoint is None and (resume or checkpoint_every is not None):
+            checkpoint = checkpoint_path(dataset_id)
+        extensions: list[Extension] = []
+        if resume:
+            if self._started:
+                raise RuntimeError("resume needs a fresh PlannerExplorer (this one has explored)")
+            saved = load_checkpoint(checkpoint)
+            saved.check_matches(env_id=env_id, config_json=self.config.to_json(), n_steps=n_steps)
+            self._start()
+            self.planner.restore(saved.tree, saved.planner)
+            self.wall_time = float(saved.header["wall_time"])
+            extensions = list(saved.extensions)
+
+        def save() -> Path:
+            arrays, info = self.planner.snapshot()
+            header = {
+                "env_id": env_id,
+                "dataset_id": dataset_id,
+                "config": self.config.to_json(),
+                "n_steps": n_steps,
+                "steps_done": self.stats.transitions,
+                "wall_time": self.wall_time,
+                "pps_version": __version__,
+            }
+            return save_checkpoint(
+                checkpoint, header=header, tree=arrays, planner=info, extensions=extensions
+            )
+
+        remaining = n_steps - self.stats.transitions if resume else n_steps
+        signals = DeferredSignals(enabled=checkpoint is not None)
+        with signals:
+            last_save = time.monotonic()
+            steps = self.explore(remaining) if remaining > 0 else iter(())
+            for ext in steps:
+                extensions.append(ext)
+                if progress is not None:
+                    progress(ext)
+                if checkpoint is None:
+                    continue
+                if signals.received is not None:
+                    steps.close()
+                    path = save()
+                    raise ExplorationInterrupted(
+                        signals.received, self.stats.transitions, n_steps, path
+                    )
+                if (
+                    checkpoint_every is not None
+                    and time.monotonic() - last_save >= checkpoint_every
+                ):
+                    save()
+                    last_save = time.monotonic()
+            dataset = self._write(
+                extensions,
+                n_steps,
+                dataset_id,
+                env_id,
+                overwrite,
+                author,
+                author_email,
+                description,
+            )
+        if checkpoint is not None:
+            Path(checkpoint).unlink(missing_ok=True)
+        return dataset
+
+    def _write(
+        self,
+        extensions: list[Extension],
+        n_steps: int,
+        dataset_id: str,
+        env_id: str,
+        overwrite: bool,
+        author: str,
+        author_email: str,
+        description: str | None,
+    ) -> Any:
+        """Coverage, metadata and the atomic Minari write of :meth:`collect`."""
+        from pps_explore import __version__
+
         self.timings = {"explore_s": self.wall_time}
         start = time.perf_counter()
         reached = np.concatenate([e.states[1:] for e in extensions])
@@ -238,6 +367,9 @@ class PlannerExplorer:
             ),
             metadata=metadata,
             overwrite=overwrite,
+            expected_bytes=self.estimated_dataset_bytes(
+                sum(e.length for e in extensions), len(extensions)
+            ),
         )
         self.timings["write_s"] = time.perf_counter() - start
         return dataset

@@ -72,6 +72,7 @@ def to_d3rlpy_buffer(dataset: Any) -> Any:
         ImportError: With an install hint when d3rlpy is missing.
     """
     try:
+        from d3rlpy.constants import ActionSpace
         from d3rlpy.dataset import Episode, InfiniteBuffer, ReplayBuffer
     except ImportError as exc:  # pragma: no cover - depends on the installed extras
         raise ImportError(
@@ -97,5 +98,13 @@ def to_d3rlpy_buffer(dataset: Any) -> Any:
                 terminated=terminated,
             )
         )
-    buffer = ReplayBuffer(InfiniteBuffer(), episodes=d3_episodes)
+    # Say that actions are continuous: d3rlpy would otherwise guess from the first
+    # episode, and PPS actions at exactly +-1 make it guess DISCRETE.
+    action_size = int(np.prod(dataset.action_space.shape))
+    buffer = ReplayBuffer(
+        InfiniteBuffer(),
+        episodes=d3_episodes,
+        action_space=ActionSpace.CONTINUOUS,
+        action_size=action_size,
+    )
     return buffer

@@ -17,6 +17,7 @@ when complete, so a dataset id never points at a half-written dataset.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -32,6 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 STAGING_PREFIX = ".pps-staging-"
+
+EPISODE_OVERHEAD_BYTES = 3072
+"""libhdf5's bytes per episode beyond its arrays (2.4 kB measured in
+``baselines/results/storage.md``, rounded up), for free-space estimates."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +136,45 @@ def check_new_dataset_id(dataset_id: str, overwrite: bool = False) -> Path:
     return final
 
 
+def estimated_size(n_steps: int, n_episodes: int, bytes_per_step: int) -> int:
+    """Bytes a dataset of ``n_steps`` transitions in ``n_episodes`` episodes takes on disk.
+
+    Args:
+        n_steps: Transitions.
+        n_episodes: Episodes (each adds one observation row and HDF5 overhead).
+        bytes_per_step: Bytes of one transition's arrays (observation, action,
+            reward, flags, infos).
+    """
+    return (n_steps + n_episodes) * bytes_per_step + n_episodes * EPISODE_OVERHEAD_BYTES
+
+
+def check_free_space(needed_bytes: int, root: Path | None = None) -> None:
+    """Refuse to start a write that cannot fit (10 % margin).
+
+    Raises:
+        OSError: ``ENOSPC``, with a one-line message giving both sizes.
+    """
+    root = Path(root) if root is not None else dataset_path("")
+    probe = root
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    free = shutil.disk_usage(probe).free
+    if free < 1.1 * needed_bytes:
+        raise OSError(
+            errno.ENOSPC,
+            f"not enough free space in {root}: the dataset needs about "
+            f"{needed_bytes / 1e6:.1f} MB and {free / 1e6:.1f} MB are free; free some space "
+            "or set MINARI_DATASETS_PATH to another disk",
+        )
+
+
+def _is_disk_full(exc: BaseException) -> bool:
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return True
+    text = str(exc)
+    return "errno = 28" in text or "No space left" in text or "errno = 122" in text
+
+
 def write_dataset(
     dataset_id: str,
     episodes: Iterable[Episode],
@@ -143,6 +187,7 @@ def write_dataset(
     description: str,
     metadata: Mapping[str, Any] | None = None,
     overwrite: bool = False,
+    expected_bytes: int | None = None,
 ) -> Any:
     """Write episodes as a Minari (HDF5) dataset, atomically, and return it loaded.
 
@@ -158,12 +203,15 @@ def write_dataset(
         description: Minari's ``description``.
         metadata: Further JSON-serialisable dataset metadata (config, seed, ...).
         overwrite: Replace an existing dataset with the same id.
+        expected_bytes: Estimated size (:func:`estimated_size`); when given, a root
+            with less free space is refused before anything is written.
 
     Returns:
         The written :class:`minari.MinariDataset`.
 
     Raises:
         FileExistsError: If the id exists and ``overwrite`` is false.
+        OSError: ``ENOSPC`` if the disk is (or would be) full; nothing is left behind.
         ValueError: For an invalid id or an env without a spec.
     """
     import minari
@@ -176,6 +224,8 @@ def write_dataset(
         raise ValueError("write_dataset needs an env made by gymnasium.make (env.spec is None)")
     root = dataset_path("")
     remove_stale_staging(root)
+    if expected_bytes is not None:
+        check_free_space(expected_bytes, root)
     staging = root / f"{STAGING_PREFIX}{os.getpid()}-{uuid.uuid4().hex}"
     staging.mkdir(parents=True)
     try:
@@ -213,8 +263,14 @@ def write_dataset(
             shutil.rmtree(trash, ignore_errors=True)
         else:
             os.rename(staging, final)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(staging, ignore_errors=True)
+        if _is_disk_full(exc):
+            raise OSError(
+                errno.ENOSPC,
+                f"the disk of {root} filled up while the dataset was written; nothing was "
+                "kept; free some space or set MINARI_DATASETS_PATH to another disk",
+            ) from exc
         raise
     return minari.load_dataset(dataset_id)
 
@@ -292,7 +348,18 @@ def _write_episodes(path: Path, episodes: Iterable[Episode]) -> tuple[int, int]:
     total_steps = 0
     count = 0
     low = _LowLevelWriter()
-    with h5py.File(path, "w", track_order=True, libver="latest") as f:
+    # The file is built in memory (HDF5's core driver, no backing store) and written
+    # out with plain Python I/O at the end: a full disk then is a clean ``OSError``
+    # from ``write``, where libhdf5 writing to a full disk can crash h5py (segfault
+    # while freeing its objects) instead of raising.
+    with h5py.File(
+        path.name,
+        "w",
+        driver="core",
+        backing_store=False,
+        track_order=True,
+        libver="latest",
+    ) as f:
         for i, ep in enumerate(episodes):
             group = f.create_group(f"episode_{i}")
             low.attribute(group, "id", np.int64(i))
@@ -309,6 +376,13 @@ def _write_episodes(path: Path, episodes: Iterable[Episode]) -> tuple[int, int]:
                 low.dataset(infos, key, value)
             total_steps += ep.total_steps
             count = i + 1
+        f.flush()
+        image = f.id.get_file_image()
+    if count:
+        with open(path, "wb") as out:
+            out.write(image)
+            out.flush()
+            os.fsync(out.fileno())
     if count == 0:
         raise ValueError("no episodes to write")
     return total_steps, count

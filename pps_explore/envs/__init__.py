@@ -4,7 +4,8 @@ Importing this package registers the environments with Gymnasium under the
 ``pps_explore`` namespace (as Gymnasium's own packages do).
 """
 
-from pps_explore.envs.base import JaxODEEnv
+from typing import TYPE_CHECKING, Any
+
 from pps_explore.envs.protocol import (
     REQUIRED_MEMBERS,
     LinearizableEnv,
@@ -21,6 +22,19 @@ from pps_explore.envs.registration import (
 )
 
 register_envs()
+
+if TYPE_CHECKING:
+    from pps_explore.envs.base import JaxODEEnv
+
+
+def __getattr__(name: str) -> Any:
+    """Import ``JaxODEEnv`` (and with it JAX) only when it is used."""
+    if name == "JaxODEEnv":
+        from pps_explore.envs.base import JaxODEEnv
+
+        return JaxODEEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "ALIASES",

@@ -11,6 +11,7 @@ terminated step; its last state becomes a new node.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -185,6 +186,40 @@ class AQRRRT:
         self.tree = Tree(self.n, obs.shape[0])
         self.tree.add(self.env.get_state(), obs, parent=-1, terminal=False)
         self.stats = PlannerStats()
+
+    def snapshot(self) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
+        """The planner's state between two extensions, for a checkpoint.
+
+        Returns:
+            ``(arrays, info)``: the tree's node arrays, and a JSON-serialisable dict
+            with the RNG state, the counters and the sampler's state. With the same
+            config, :meth:`restore` of these continues the run exactly as if it had
+            never stopped (the PIQP solvers hold no state that changes the results).
+        """
+        if self.tree is None:
+            raise RuntimeError("nothing to snapshot before reset()")
+        info = {
+            "rng": self.rng.bit_generator.state,
+            "stats": self.stats.to_dict(),
+            "steer_failures": dict(self.steer.failures),
+            "steer_soft_violations": int(self.steer.soft_violations),
+            "sampler": self.sampler.state_dict(),
+        }
+        return self.tree.to_arrays(), info
+
+    def restore(self, arrays: Mapping[str, NDArray[Any]], info: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot` (taken with the same config)."""
+        tree = Tree.from_arrays(arrays)
+        if tree.states.shape[1] != self.n:
+            raise ValueError(
+                f"snapshot has {tree.states.shape[1]}-dimensional states, the env {self.n}"
+            )
+        self.tree = tree
+        self.rng.bit_generator.state = info["rng"]
+        self.stats = PlannerStats(**info["stats"])
+        self.steer.failures = dict(info["steer_failures"])
+        self.steer.soft_violations = int(info["steer_soft_violations"])
+        self.sampler.load_state_dict(dict(info["sampler"]))
 
     def extend(self, max_steps: int | None = None) -> Extension | None:
         """Grow the tree toward one sampled target.

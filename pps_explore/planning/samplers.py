@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from gymnasium import spaces
@@ -23,6 +23,14 @@ class Sampler(Protocol):
 
     def observe(self, states: NDArray[np.float64], rewards: NDArray[np.float64]) -> None:
         """See the states an extension reached and the rewards it got (may do nothing)."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]:
+        """What the sampler learned so far, JSON-serialisable (for checkpoints)."""
+        ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned."""
         ...
 
 
@@ -50,6 +58,13 @@ class UniformSampler:
 
     def observe(self, states: NDArray[np.float64], rewards: NDArray[np.float64]) -> None:
         """Uniform sampling ignores what was found."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Uniform sampling has no state."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Nothing to restore."""
 
 
 def make_sampler(name: str, state_space: spaces.Box) -> Sampler:

@@ -23,12 +23,15 @@ constraint bounds linear in ``δx0``.
 with a handful of vectorised numpy operations, the prediction matrices for the full
 horizon ``h`` and from them the Hessian ``P_L`` and the linear-cost maps of *every*
 ``L`` (the horizon-``L`` matrices are leading blocks; the stage sums are prefix
-sums).  The first :meth:`MPCSteer.solve` with a given ``L`` after a model change
-loads ``P_L`` and the constraint matrix into PIQP's dense solver for ``L`` (one per
-horizon length, created in the constructor, set up on first use and then updated
-in place); otherwise only ``c`` and the constraint bounds are updated.  Per step
-that is three small matrix-vector products and one PIQP solve, which dominates
-(about 9 interior-point iterations).
+sums).  Each :meth:`MPCSteer.solve` sets up PIQP's dense solver for its ``L`` (one
+per horizon length, with its settings, created in the constructor) with ``P_L``,
+the constraint matrix and the bounds.  A full setup instead of PIQP's ``update``
+keeps each result a function of the problem alone: ``update`` carries the solver's
+history into the iterates (results 1e-15 apart from a fresh setup), which would
+make a resumed run differ from an uninterrupted one.  At these sizes the setup
+is a small part of the solve (``baselines/bench_explore.py`` times the whole run
+with it).  Per step that is three small matrix-vector products and one PIQP
+setup and solve, which dominates (about 9 interior-point iterations).
 
 **Bounds.** State components whose lower and upper bounds are both infinite
 (unbounded or wrapped coordinates -- pass ``±inf`` for wrapped angles, their box
@@ -315,10 +318,6 @@ class MPCSteer:
             for key, value in options.items():
                 setattr(settings, key, value)
             self._solvers.append(solver)
-        self._is_setup = [False] * h
-        # Per L: the model version its solver holds.
-        self._solver_version = [-1] * h
-        self._version = 0
         self._has_model = False
         self.failures: dict[str, int] = {}
         self.last_status: str | None = None
@@ -480,7 +479,6 @@ class MPCSteer:
             self._sx_b = sxb * scale[:, None]
             self._lo = (self._row_lo_tiled - offset) * scale
             self._hi = (self._row_hi_tiled - offset) * scale
-        self._version += 1
         self._has_model = True
 
     def solve(self, L: int, dx0: ArrayLike) -> NDArray[np.float64] | None:
@@ -522,18 +520,13 @@ class MPCSteer:
         if nr:
             t = self._sx_b[:nr] @ x0
             h_l, h_u = self._lo[:nr] - t, self._hi[:nr] - t
-        if self._solver_version[i] == self._version:
-            solver.update(c=c, h_l=h_l, h_u=h_u)
-        else:  # first solve of this L for the current model: load P and G as well
-            hess = np.asfortranarray(self._hess[i, :nv, :nv])
-            gmat = np.asfortranarray(self._g_all[:nr, :nv]) if nr else None
-            if self._is_setup[i]:
-                solver.update(P=hess, c=c, G=gmat, h_l=h_l, h_u=h_u)
-            else:
-                x_l, x_u = self._x_l[:nv], self._x_u[:nv]
-                solver.setup(hess, c, None, None, gmat, h_l, h_u, x_l, x_u)
-                self._is_setup[i] = True
-            self._solver_version[i] = self._version
+        # A full setup on every solve, never ``update``: PIQP's update carries bits of
+        # the solver's history into the result (1e-15 apart from a fresh setup, which
+        # grows along an extension), so with it a resumed run could not equal an
+        # uninterrupted one. The setup costs no measurable time at these sizes.
+        hess = np.asfortranarray(self._hess[i, :nv, :nv])
+        gmat = np.asfortranarray(self._g_all[:nr, :nv]) if nr else None
+        solver.setup(hess, c, None, None, gmat, h_l, h_u, self._x_l[:nv], self._x_u[:nv])
         status = solver.solve()
         if status != piqp.PIQP_SOLVED:
             name = status.name

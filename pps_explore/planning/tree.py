@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -43,6 +46,31 @@ class Tree:
         self._terminal[i] = terminal
         self._size += 1
         return i
+
+    def to_arrays(self) -> dict[str, NDArray[Any]]:
+        """Copies of the node arrays (for checkpoints); :meth:`from_arrays` inverts it."""
+        return {
+            "states": self.states.copy(),
+            "observations": self.observations.copy(),
+            "parent": self.parent.copy(),
+            "depth": self.depth.copy(),
+            "terminal": self.terminal.copy(),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, NDArray[Any]]) -> Tree:
+        """Rebuild a tree from :meth:`to_arrays` output, node for node."""
+        states = np.asarray(arrays["states"], dtype=np.float64)
+        observations = np.asarray(arrays["observations"], dtype=np.float64)
+        size = states.shape[0]
+        tree = cls(states.shape[1], observations.shape[1], capacity=max(1024, 2 * size))
+        tree._states[:size] = states
+        tree._obs[:size] = observations
+        tree._parent[:size] = arrays["parent"]
+        tree._depth[:size] = arrays["depth"]
+        tree._terminal[:size] = arrays["terminal"]
+        tree._size = size
+        return tree
 
     def _grow(self) -> None:
         for name in ("_states", "_obs", "_parent", "_depth", "_terminal"):

@@ -184,3 +184,26 @@ def test_d3rlpy_buffer(collected, root) -> None:
                 )
             row += 1
     assert row == STEPS
+
+
+def test_d3rlpy_buffer_is_continuous_even_with_actions_at_the_bounds(root) -> None:
+    """PPS actions are often exactly +-1; d3rlpy must not take them for discrete ones."""
+    import d3rlpy
+    from d3rlpy.constants import ActionSpace
+
+    PlannerExplorer(gym.make("pps_explore/DoubleIntegrator-v0")).collect(300, "conv/di-v0")
+    dataset = minari.load_dataset("conv/di-v0")
+    assert np.isin(to_d4rl_dict(dataset)["actions"], [-1.0, 1.0]).mean() > 0.5
+    buffer = to_d3rlpy_buffer(dataset)
+    assert buffer.dataset_info.action_space == ActionSpace.CONTINUOUS
+    assert buffer.dataset_info.action_size == 1
+    sac = d3rlpy.algos.SACConfig(batch_size=8).create(device="cpu:0")
+    sac.fit(
+        buffer,
+        n_steps=2,
+        n_steps_per_epoch=2,
+        show_progress=False,
+        save_interval=10**9,
+        logger_adapter=d3rlpy.logging.NoopAdapterFactory(),
+    )
+    assert sac.predict(to_d4rl_dict(dataset)["observations"][:1].astype(np.float32)).shape == (1, 1)
