@@ -1,0 +1,197 @@
+"""Throughput of the baselines next to the arithmetic limit of one update.
+
+Env steps/s of the online collectors and updates/s of the offline learners, beside the
+arithmetic limit of one update at the paper's network size.
+
+Plain script (no pytest), one torch thread, on this machine:
+
+- **collectors** (``baselines.collect.collect``, SB3 defaults: one gradient step per
+  env step after ``learning_starts = 100``; SAC 256x256, DDPG 400x300): env steps/s of
+  the whole call (training, recording, the dataset write, two one-episode evaluations);
+- **offline learners** (``baselines.offline.make_learner``, 256x256 tanh, batch 256):
+  updates/s of ``learner.update`` alone;
+- **arithmetic limit**: the FLOPs of one update counted layer by layer (forward
+  ``2 * B * in * out`` per linear layer, backward twice the forward), divided by the
+  single-thread float32 GEMM rate measured here with ``torch.mm`` at the same sizes.
+
+Medians of ``--repeats`` runs, all in one process, on ``--env``::
+
+    python -m baselines.bench_throughput --repeats 3 --out baselines/results/throughput.md
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from baselines.cli_common import OneLineParser, positive_int
+
+BATCH = 256
+
+
+def linear_flops(sizes: list[int]) -> int:
+    """Forward FLOPs per sample of an MLP with these layer widths (in, hidden..., out)."""
+    return sum(2 * a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+
+
+def sac_update_flops(obs_dim: int, act_dim: int, hidden: list[int], batch: int = BATCH) -> int:
+    """FLOPs of one SAC update (fixed entropy coefficient, two critics and their targets).
+
+    Forward passes: actor on s' and on s (2 A); target critics on s' (2 C); critics on
+    s (2 C) and on (s, pi(s)) (2 C). Backward (2x forward): the critic loss through the
+    two critics (4 C); the actor loss through the two critics and the actor (4 C + 2 A).
+    Total ``B * (4 A + 14 C)``. The actor's output layer has ``2 * act_dim`` units
+    (mean and log-std).
+    """
+    actor = linear_flops([obs_dim, *hidden, 2 * act_dim])
+    critic = linear_flops([obs_dim + act_dim, *hidden, 1])
+    return batch * (4 * actor + 14 * critic)
+
+
+def ddpg_update_flops(obs_dim: int, act_dim: int, hidden: list[int], batch: int = BATCH) -> int:
+    """FLOPs of one DDPG update (one critic, target actor and critic).
+
+    Forward: target actor and target critic on s' (A + C); critic on s (C); actor on s
+    and critic on (s, mu(s)) (A + C). Backward: critic loss (2 C); actor loss through
+    critic and actor (2 C + 2 A). Total ``B * (4 A + 7 C)``.
+    """
+    actor = linear_flops([obs_dim, *hidden, act_dim])
+    critic = linear_flops([obs_dim + act_dim, *hidden, 1])
+    return batch * (4 * actor + 7 * critic)
+
+
+def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
+    """Single-thread float32 ``torch.mm`` rate for ``n x n`` by ``n x n`` (GFLOP/s)."""
+    import torch
+
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(20):
+        torch.mm(a, b)
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(50):
+            torch.mm(a, b)
+        count += 50
+    return 2 * n**3 * count / (time.perf_counter() - start) / 1e9
+
+
+def bench_collector(algo: str, env: str, steps: int) -> float:
+    """Env steps/s of one :func:`baselines.collect.collect` call."""
+    from baselines.collect import collect
+
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["MINARI_DATASETS_PATH"] = tmp
+        start = time.perf_counter()
+        collect(
+            algo,
+            env,
+            steps,
+            seed=0,
+            dataset_id=f"bench/{algo}-v0",
+            eval_every=steps,
+            eval_episodes=1,
+            curve_path=Path(tmp) / "curve.csv",
+        )
+        return steps / (time.perf_counter() - start)
+
+
+def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
+    """Updates/s of ``learner.update`` (after 50 warm-up updates)."""
+    import minari
+
+    from baselines.offline import make_learner
+
+    model = make_learner(learner, minari.load_dataset(dataset_id), seed=0)
+    model.update(50)
+    start = time.perf_counter()
+    model.update(updates)
+    return updates / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark and print (or write) the Markdown table."""
+    parser = OneLineParser(prog="python -m baselines.bench_throughput", description=__doc__)
+    parser.add_argument("--env", default="DoubleIntegrator")
+    parser.add_argument("--collector-steps", type=positive_int, default=2000)
+    parser.add_argument("--updates", type=positive_int, default=1000)
+    parser.add_argument("--repeats", type=positive_int, default=3)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(1)
+    from pps_explore import PlannerExplorer, make_env
+
+    env = make_env(args.env)
+    obs_dim = int(env.observation_space.shape[0])
+    act_dim = int(env.action_space.shape[0])
+    gflops = statistics.median(gemm_gflops() for _ in range(3))
+    rows = []
+    limits = {
+        "sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+        "ddpg": ddpg_update_flops(obs_dim, act_dim, [400, 300]),
+        "d3rlpy-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+        "sb3-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+    }
+    for algo in ("sac", "ddpg"):
+        runs = [bench_collector(algo, args.env, args.collector_steps) for _ in range(args.repeats)]
+        rows.append(("collector", algo, "env steps/s", runs))
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["MINARI_DATASETS_PATH"] = tmp
+        PlannerExplorer(env).collect(20_000, "bench/pps-v0")
+        for learner in ("d3rlpy-sac", "sb3-sac"):
+            runs = [
+                bench_learner(learner, "bench/pps-v0", args.updates) for _ in range(args.repeats)
+            ]
+            rows.append(("offline learner", learner, "updates/s", runs))
+
+    lines = [
+        f"# Baselines throughput ({args.env})",
+        "",
+        f"`python -m baselines.bench_throughput --env {args.env} --collector-steps "
+        f"{args.collector_steps} --updates {args.updates} --repeats {args.repeats}` "
+        f"({time.strftime('%Y-%m-%d')}; {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} CPUs, torch {torch.__version__}, 1 torch thread). Median of "
+        f"{args.repeats} runs; the runs are listed.",
+        "",
+        f"Single-thread float32 GEMM at 256x256x256 (`torch.mm`): **{gflops:.1f} GFLOP/s**.",
+        "",
+        "| what | name | unit | median | runs | FLOPs per update | limit (updates/s) | "
+        "median / limit |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for kind, name, unit, runs in rows:
+        flops = limits[name]
+        limit = gflops * 1e9 / flops
+        med = statistics.median(runs)
+        lines.append(
+            f"| {kind} | {name} | {unit} | {med:.1f} | {', '.join(f'{r:.1f}' for r in runs)} | "
+            f"{flops / 1e6:.0f} M | {limit:.0f} | {med / limit:.0%} |"
+        )
+    lines += [
+        "",
+        "The collectors take one gradient step per env step (SB3's `train_freq=1`, "
+        "`gradient_steps=1`) after 100 random steps, so their env steps/s are bounded by "
+        "the same update limit; the difference is the env step, the policy's forward "
+        "pass for one observation, SB3's Python around each step, recording, the "
+        "dataset write and two one-episode evaluations. The limit counts only the "
+        "linear layers' multiply-adds at GEMM speed: optimizer steps, activations, "
+        "batch sampling and framework overhead come on top, and at batch 256 the "
+        "matrices are small enough that per-call overhead matters.",
+    ]
+    text = "\n".join(lines) + "\n"
+    if args.out is None:
+        print(text)
+    else:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
