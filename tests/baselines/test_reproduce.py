@@ -1,0 +1,266 @@
+"""The paper-grid runner (``baselines.reproduce``): smoke preset end to end, resume, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from baselines import reproduce
+from baselines.reproduce import (
+    COVERAGE_FIELDS,
+    PRESETS,
+    RETURNS_FIELDS,
+    Cell,
+    StageReport,
+    estimate,
+    main,
+    run_cells,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+SMOKE = PRESETS["smoke"]
+OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv")
+
+
+def _run(out: Path, *extra: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "baselines.reproduce", "--preset", "smoke", "--out-dir", str(out)]
+    return subprocess.run(
+        [*cmd, *extra],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=240,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        rows = list(reader)
+    return rows, reader.fieldnames
+
+
+def _n_points(steps: int, every: int) -> int:
+    return len(range(every, steps, every)) + 2
+
+
+def _check_outputs(out: Path) -> None:
+    cov, fields = _rows(out / "coverage.csv")
+    assert tuple(fields) == COVERAGE_FIELDS
+    assert sorted(r["collector"] for r in cov) == ["ddpg", "pps", "sac"]
+    for r in cov:
+        assert r["env"] == "DoubleIntegrator" and r["seed"] == "0"
+        assert int(r["steps"]) == SMOKE.collect_steps
+        assert 0.0 < float(r["coverage"]) <= 100.0
+        assert r["dataset_id"] == f"repro-smoke/doubleintegrator/{r['collector']}-s0-v0"
+
+    rets, fields = _rows(out / "returns.csv")
+    assert tuple(fields) == RETURNS_FIELDS
+    direct = [r for r in rets if r["kind"] == "direct"]
+    indirect = [r for r in rets if r["kind"] == "indirect"]
+    n_direct = _n_points(SMOKE.collect_steps, SMOKE.eval_every)
+    n_indirect = _n_points(SMOKE.offline_steps, SMOKE.eval_every)
+    assert len(direct) == 2 * n_direct and len(indirect) == 3 * n_indirect
+    assert {(r["method"], r["learner"], r["dataset_collector"]) for r in direct} == {
+        ("DDPG", "sb3-ddpg", ""),
+        ("SAC", "sb3-sac", ""),
+    }
+    assert {(r["method"], r["learner"], r["dataset_collector"]) for r in indirect} == {
+        ("SAC(D_DDPG)", "d3rlpy-sac", "ddpg"),
+        ("SAC(D_SAC)", "d3rlpy-sac", "sac"),
+        ("PPS", "d3rlpy-sac", "pps"),
+    }
+    for r in rets:
+        returns = json.loads(r["returns"])
+        assert len(returns) == SMOKE.eval_episodes == 1
+        assert float(r["mean_return"]) == pytest.approx(returns[0])
+
+    md = (out / "coverage.md").read_text()
+    assert "| Environment | DDPG | DDPG (paper) | SAC | SAC (paper) | PPS | PPS (paper) |" in md
+    assert "| 1D Double Integrator |" in md and "93.7 (±1.0)" in md
+
+    run = json.loads((out / "run.json").read_text())
+    assert run["preset"]["name"] == "smoke"
+    assert {"platform", "cpu_count"} <= set(run["machine"])
+    assert set(run["stages"]) == {"collect", "offline"}
+    assert run["started"] <= run["ended"]
+
+    for collector in ("ddpg", "sac"):
+        record = json.loads(
+            (out / f"cells/collect/DoubleIntegrator/{collector}-s0.json").read_text()
+        )
+        assert (out / record["curve"]).is_file()
+        assert record["steps"] == SMOKE.collect_steps and record["episodes"] >= 1
+
+
+def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
+    out = tmp_path / "out"
+    first = _run(out, "--workers", "2")
+    assert first.returncode == 0, first.stderr
+    assert "collect: 0 of 3 cells already finished, skipped" in first.stdout
+    _check_outputs(out)
+    before = {name: (out / name).read_bytes() for name in OUTPUTS}
+    cells = sorted((out / "cells").rglob("*.json")) + sorted((out / "curves").rglob("*.csv"))
+    mtimes = {p: p.stat().st_mtime_ns for p in cells}
+
+    again = _run(out, "--workers", "2", "--no-figures")
+    assert again.returncode == 0, again.stderr
+    assert "collect: 3 of 3 cells already finished, skipped" in again.stdout
+    assert "offline: 3 of 3 cells already finished, skipped" in again.stdout
+    assert "running" not in again.stdout
+    assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
+    assert {p: p.stat().st_mtime_ns for p in cells} == mtimes
+
+    curve = out / "curves/DoubleIntegrator/sac-s0--d3rlpy-sac.csv"
+    old_curve = curve.read_bytes()
+    curve.unlink()
+    third = _run(out, "--workers", "1", "--no-figures")
+    assert third.returncode == 0, third.stderr
+    assert "offline: 2 of 3 cells already finished, skipped" in third.stdout
+    done = [line for line in third.stdout.splitlines() if " done in " in line]
+    assert len(done) == 1 and "offline DoubleIntegrator/sac-s0--d3rlpy-sac" in done[0]
+    assert curve.read_bytes() == old_curve  # same seed, same curve
+    assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
+    others = {p: m for p, m in mtimes.items() if p != curve}
+    assert {p: p.stat().st_mtime_ns for p in others} == others
+
+    # A fresh machine: the Minari root is empty. The offline cell re-collects its dataset
+    # first, and gets the same dataset and the same curve (collection is deterministic).
+    pps_curve = out / "curves/DoubleIntegrator/pps-s0--d3rlpy-sac.csv"
+    old_pps = pps_curve.read_bytes()
+    pps_curve.unlink()
+    fresh = {"MINARI_DATASETS_PATH": str(tmp_path / "fresh-minari")}
+    fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", env=fresh)
+    assert fourth.returncode == 0, fourth.stderr
+    assert "1 datasets are not in the local Minari root" in fourth.stdout
+    assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
+    assert not any(line.startswith("collect:") for line in fourth.stdout.splitlines())
+    assert "warning" not in fourth.stderr
+    assert pps_curve.read_bytes() == old_pps
+    assert (out / "returns.csv").read_bytes() == before["returns.csv"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--preset", "nope"], "invalid choice: 'nope'"),
+        (["--preset", "smoke", "--workers", "0"], "--workers"),
+        (["--preset", "smoke", "--envs", "Pong"], "unknown env 'Pong'"),
+        (["--preset", "smoke", "--seeds", "-1"], "--seeds"),
+        (["--preset", "smoke", "--ray-address", "x:1"], "needs --executor ray"),
+        ([], "--preset"),
+    ],
+)
+def test_bad_arguments_one_line_exit_2(argv, needle, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out-dir", str(tmp_path / "out")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and needle in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_out_dir_of_another_configuration_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "preset.json").write_text(json.dumps({**SMOKE.config(), "offline_steps": 1}))
+    with pytest.raises(SystemExit) as exc:
+        main(["--preset", "smoke", "--out-dir", str(out)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "offline_steps" in err
+
+
+def test_describe_and_estimates(capsys):
+    assert main(["--describe"]) == 0
+    text = capsys.readouterr().out
+    assert all(f"preset {name}:" in text for name in PRESETS)
+    assert estimate(PRESETS["quick"]).worker_minutes < 200
+    assert estimate(PRESETS["quick"]).wall_minutes(2) < 120
+    paper = PRESETS["paper"]
+    assert paper.seeds == tuple(range(10)) and paper.collect_steps == 100_000
+    assert paper.offline_steps == 200_000 and paper.eval_every == 5_000
+    assert paper.eval_episodes == 1 and paper.collector_net is None
+    assert paper.offline_hidden == (256, 256) and paper.learners == ("d3rlpy-sac",)
+    assert set(paper.envs) == set(reproduce.ENVS)
+
+
+class _FakeExecutor:
+    """Runs cells inline; ``bad`` cells raise."""
+
+    description = "fake"
+    workers = 2
+
+    def __init__(self, bad):
+        self.bad = bad
+        self.order = []
+
+    def submit(self, preset, cell, out):
+        self.order.append(cell)
+        return cell
+
+    def wait(self, handles):
+        cell = handles[0]
+        if cell in self.bad:
+            return [(cell, None, ValueError("boom\nsecond line"))]
+        return [(cell, {"wall_s": 1.0}, None)]
+
+
+def test_failing_cell_is_one_line_and_the_others_go_on(tmp_path, capsys):
+    cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("pps", "ddpg", "sac")]
+    fake = _FakeExecutor(bad={cells[1]})
+    report = StageReport()
+    results = run_cells(cells, SMOKE, tmp_path, lambda: fake, report, "collect")
+    assert set(results) == {cells[0], cells[2]}
+    assert (report.done, report.failed) == (2, 1)
+    assert report.failures == [
+        {"cell": "collect DoubleIntegrator/ddpg-s0", "error": "ValueError: boom"}
+    ]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "collect DoubleIntegrator/ddpg-s0 failed: ValueError: boom" in err[0]
+    assert fake.order[-1].collector == "pps"  # longest first: the SB3 cells go before PPS
+
+
+def test_ray_executor(tmp_path, monkeypatch):
+    # Keep the local Ray instance on the loopback address (read when ray is imported).
+    monkeypatch.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    ray = pytest.importorskip("ray")
+    from ray._private import ray_constants
+
+    if getattr(ray_constants, "ENABLE_RAY_CLUSTER", False):
+        pytest.skip("ray was imported before it could be kept on the loopback address")
+    ctx = ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    try:
+        address = ctx.address_info["gcs_address"]
+        assert address.startswith("127.0.0.1:")
+        out = tmp_path / "out"
+        result = _run(out, "--executor", "ray", "--ray-address", address, "--no-figures")
+        assert result.returncode == 0, result.stderr
+        assert "running 3 cells on 2 Ray tasks" in result.stdout
+        _check_outputs(out)
+    finally:
+        ray.shutdown()
+
+
+def test_run_cell_leaves_its_traceback(tmp_path):
+    cell = Cell("collect", "DoubleIntegrator", "bogus", 0)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        reproduce.run_cell(SMOKE, cell, str(tmp_path))
+    text = reproduce.error_path(tmp_path, cell).read_text()
+    assert "Traceback" in text and "unknown algorithm" in text
+    assert not reproduce.collect_json_path(tmp_path, cell).exists()
+
+
+def test_ray_executor_without_a_cluster_is_one_line(tmp_path):
+    # A subprocess: importing ray here would fix its address choice before test_ray_executor.
+    result = _run(tmp_path / "out", "--executor", "ray", "--ray-address", "127.0.0.1:1")
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Ray" in lines[0]  # "cannot connect to Ray" or "needs Ray"
