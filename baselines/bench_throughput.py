@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from baselines.cli_common import OneLineParser, positive_int
+from baselines.cli_common import OneLineParser, emit, positive_int
 
 BATCH = 256
 
@@ -185,12 +185,7 @@ def main(argv: list[str] | None = None) -> None:
         "matrices are small enough that per-call overhead matters.",
     ]
     text = "\n".join(lines) + "\n"
-    if args.out is None:
-        print(text)
-    else:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-        print(f"wrote {args.out}")
+    emit(text, args.out)
 
 
 if __name__ == "__main__":

@@ -7,11 +7,19 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 from pps_explore.cli import parse_count
 
-__all__ = ["OneLineParser", "fail", "non_negative_int", "parse_count", "positive_int"]
+__all__ = [
+    "OneLineParser",
+    "emit",
+    "fail",
+    "non_negative_int",
+    "parse_count",
+    "positive_int",
+]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -42,3 +50,13 @@ def fail(prog: str, message: str, code: int = 2) -> NoReturn:
     """Print ``prog: error: message`` on stderr and exit with ``code``."""
     print(f"{prog}: error: {message}", file=sys.stderr)
     raise SystemExit(code)
+
+
+def emit(text: str, out: Path | None) -> None:
+    """Print a report, or write it to ``out`` (creating its directory) and say so."""
+    if out is None:
+        print(text)
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(f"wrote {out}")

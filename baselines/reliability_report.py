@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from baselines.cli_common import OneLineParser, non_negative_int, positive_int
+from baselines.cli_common import OneLineParser, emit, non_negative_int, positive_int
 
 EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
 RESUME_ENV, RESUME_STEPS = "DoubleIntegrator", 30_000
@@ -268,12 +268,7 @@ def main(argv: list[str] | None = None) -> None:
     bad = bad_input_rows()
     reference, resumes = resume_rows(args.trials, args.seed)
     text = render(bad, reference, resumes, time.perf_counter() - start)
-    if args.out is None:
-        print(text)
-    else:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-        print(f"wrote {args.out}")
+    emit(text, args.out)
 
 
 if __name__ == "__main__":

@@ -28,33 +28,13 @@ from baselines.plots import (
     summarise_curves,
     tree_figsize,
 )
+from baselines.reproduce import COVERAGE_FIELDS, RETURNS_FIELDS
 
 REPO = Path(__file__).resolve().parents[2]
 DPI = 40  # small images: fast to write and read back
 ENVS = ("DoubleIntegrator", "Acrobot-cont")
 DIRECT = ("DDPG", "SAC")
 INDIRECT = ("SAC(D_DDPG)", "SAC(D_SAC)", "PPS")
-RETURNS_FIELDS = (
-    "env",
-    "method",
-    "kind",
-    "learner",
-    "dataset_collector",
-    "seed",
-    "step",
-    "mean_return",
-    "returns",
-)
-COVERAGE_FIELDS = (
-    "env",
-    "collector",
-    "seed",
-    "steps",
-    "coverage",
-    "episodes",
-    "wall_s",
-    "dataset_id",
-)
 
 
 def _write_csv(path: Path, fields: tuple[str, ...], rows: list[dict]) -> Path:
