@@ -1082,8 +1082,53 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
     return rows
 
 
+FINAL_METHODS = ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)", "PPS")
+
+
+def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
+    """The final evaluation return of each (env, method): median (25-75 %) over seeds.
+
+    "Final" is each seed's last evaluation: after the online budget for the direct
+    methods, after the last offline update for the indirect ones.
+    """
+    last: dict[tuple[str, str], dict[int, tuple[int, float]]] = {}
+    for row in rows:
+        seeds = last.setdefault((row["env"], row["method"]), {})
+        step, seed = int(row["step"]), int(row["seed"])
+        if step >= seeds.get(seed, (-1, 0.0))[0]:
+            seeds[seed] = (step, float(row["mean_return"]))
+    envs = sorted({env for env, _ in last}, key=_env_order)
+    methods = [m for m in FINAL_METHODS if any((e, m) in last for e in envs)]
+    lines = [
+        f"# Final evaluation returns, preset `{preset.name}`",
+        "",
+        "Median (25-75 %) over seeds of each seed's last evaluation return: DDPG and SAC "
+        f"after their {preset.collect_steps:,} online steps (direct), SAC(D_DDPG), "
+        f"SAC(D_SAC) and PPS after {preset.offline_steps:,} offline updates on the fixed "
+        "dataset (indirect). From `returns.csv`; the curves are in `learning_curves.png`.",
+        "",
+        "| env | " + " | ".join(methods) + " |",
+        "|" + "---|" * (len(methods) + 1),
+    ]
+    for env in envs:
+        cells = []
+        for method in methods:
+            values = sorted(v for _, v in last.get((env, method), {}).values())
+            if not values:
+                cells.append("-")
+                continue
+            q1, q3 = (
+                statistics.quantiles(values, n=4, method="inclusive")[::2]
+                if len(values) > 1
+                else (values[0], values[0])
+            )
+            cells.append(f"{statistics.median(values):.1f} ({q1:.1f} to {q3:.1f})")
+        lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write_outputs(out: Path, preset: Preset) -> dict[str, Path]:
-    """``coverage.csv``, ``coverage.md`` and ``returns.csv`` from the cell files under ``out``.
+    """``coverage.csv``/``.md`` and ``returns.csv``/``.md`` from the cell files under ``out``.
 
     Returns:
         The paths written, by name.
@@ -1106,10 +1151,13 @@ def write_outputs(out: Path, preset: Preset) -> dict[str, Path]:
         "coverage_csv": out / "coverage.csv",
         "coverage_md": out / "coverage.md",
         "returns_csv": out / "returns.csv",
+        "returns_md": out / "returns.md",
     }
     _write_csv(paths["coverage_csv"], COVERAGE_FIELDS, cov_rows)
     _atomic_write(paths["coverage_md"], coverage_markdown(records, preset))
-    _write_csv(paths["returns_csv"], RETURNS_FIELDS, returns_rows(out, records))
+    curve_rows = returns_rows(out, records)
+    _write_csv(paths["returns_csv"], RETURNS_FIELDS, curve_rows)
+    _atomic_write(paths["returns_md"], returns_markdown(curve_rows, preset))
     return paths
 
 

@@ -25,7 +25,7 @@ from baselines.reproduce import (
 
 REPO = Path(__file__).resolve().parents[2]
 SMOKE = PRESETS["smoke"]
-OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv")
+OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv", "returns.md")
 
 
 def _run(out: Path, *extra: str, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -85,6 +85,15 @@ def _check_outputs(out: Path) -> None:
     md = (out / "coverage.md").read_text()
     assert "| Environment | DDPG | DDPG (paper) | SAC | SAC (paper) | PPS | PPS (paper) |" in md
     assert "| 1D Double Integrator |" in md and "93.7 (±1.0)" in md
+
+    final = (out / "returns.md").read_text()
+    assert "| env | DDPG | SAC | SAC(D_DDPG) | SAC(D_SAC) | PPS |" in final
+    last = {}  # an independent computation of one cell: PPS, each seed's last step
+    for r in rets:
+        if r["method"] == "PPS":
+            last[r["seed"]] = max(last.get(r["seed"], (-1, 0)), (int(r["step"]), r["mean_return"]))
+    value = float(next(iter(last.values()))[1])
+    assert f"| {value:.1f} ({value:.1f} to {value:.1f}) |" in final
 
     run = json.loads((out / "run.json").read_text())
     assert run["preset"]["name"] == "smoke"
