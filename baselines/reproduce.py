@@ -242,9 +242,9 @@ class Preset:
     collector_kwargs: tuple[tuple[str, Any], ...] = ()
 
     def config(self) -> dict[str, Any]:
-        """What the results depend on besides the grid's axes (envs, seeds), JSON-ready."""
+        """What the results depend on besides the grid's axes (envs, seeds, collectors)."""
         data = dataclasses.asdict(self)
-        for key in ("summary", "envs", "seeds"):
+        for key in ("summary", "envs", "seeds", "collectors"):
             data.pop(key)
         return json.loads(json.dumps(data))
 
@@ -1253,6 +1253,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="seeds (default: the preset's)",
     )
+    parser.add_argument(
+        "--collectors",
+        nargs="+",
+        choices=("pps", "ddpg", "sac"),
+        default=None,
+        help="collectors (default: the preset's), e.g. --collectors pps for PPS coverage alone",
+    )
     parser.add_argument("--stage", choices=STAGES, default="all")
     parser.add_argument(
         "--out-dir", type=Path, default=None, help="default baselines/results/<preset>/"
@@ -1321,7 +1328,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     seeds = _dedupe(args.seeds) if args.seeds else preset.seeds
-    preset = dataclasses.replace(preset, envs=envs, seeds=seeds)
+    collectors = _dedupe(args.collectors) if args.collectors else preset.collectors
+    preset = dataclasses.replace(preset, envs=envs, seeds=seeds, collectors=collectors)
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
     _check_out_dir(out, preset)
 

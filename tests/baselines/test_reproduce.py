@@ -40,7 +40,7 @@ def _run(out: Path, *extra: str, env: dict | None = None) -> subprocess.Complete
     )
 
 
-def _rows(path: Path) -> list[dict[str, str]]:
+def _rows(path: Path) -> tuple[list[dict[str, str]], list[str] | None]:
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
         rows = list(reader)
@@ -273,3 +273,15 @@ def test_ray_executor_without_a_cluster_is_one_line(tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "Ray" in lines[0]  # "cannot connect to Ray" or "needs Ray"
+
+
+def test_collectors_axis_runs_only_those_cells(tmp_path):
+    out = tmp_path / "out"
+    result = _run(out, "--collectors", "pps", "--stage", "collect", "--no-figures")
+    assert result.returncode == 0, result.stderr
+    assert "running 1 cells" in result.stdout
+    rows, _ = _rows(out / "coverage.csv")
+    assert [r["collector"] for r in rows] == ["pps"]
+    assert not list(out.glob("curves/*/*.csv"))
+    md = (out / "coverage.md").read_text()
+    assert "| 1D Double Integrator | - |" in md  # DDPG column empty, PPS filled
