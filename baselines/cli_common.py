@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from pps_explore.cli import parse_count
+from pps_explore.cli import OneLineParser, parse_count
 
 __all__ = [
     "OneLineParser",
@@ -20,14 +20,6 @@ __all__ = [
     "parse_count",
     "positive_int",
 ]
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one line (no usage block)."""
-
-    def error(self, message: str) -> NoReturn:
-        """Print ``prog: error: message`` and exit with status 2."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def positive_int(text: str) -> int:

@@ -20,7 +20,7 @@ MAX_STEPS = 10**9
 """Largest ``--steps`` accepted (a larger request is almost surely a typo)."""
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line (no usage block)."""
 
     def error(self, message: str) -> NoReturn:
@@ -94,7 +94,7 @@ def _seed(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pps-explore``."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog="pps-explore",
         description="Explore a Gymnasium env with the AQR-RRT planner (Planning for Policy "
         "Search) and write every transition into a Minari dataset.",
@@ -144,7 +144,7 @@ def _fail(message: str, code: int = 2) -> NoReturn:
 
 def validate_main(argv: list[str]) -> None:
     """``pps-explore validate DATASET_ID``: replay every stored transition and check it."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog="pps-explore validate",
         description="Recover a dataset's env, replay every stored transition "
         "(set_state + step) and check (reward, next observation, terminated) and the "
