@@ -155,13 +155,16 @@ class EpisodeRecorder(gym.Wrapper):
 
     Args:
         env: The env to record.
-        record_state: Store ``infos["state"]`` from ``env.unwrapped.get_state()``
-            after every reset and step.
+        record_state: Store ``infos["state"]`` from ``get_state()`` after every reset
+            and step.
+        state_source: Whose ``get_state()`` (default ``env.unwrapped``; for a MuJoCo
+            env the :func:`pps_explore.as_linearizable` adapter, whose state is PPS's).
     """
 
-    def __init__(self, env: gym.Env, record_state: bool) -> None:
+    def __init__(self, env: gym.Env, record_state: bool, state_source: Any = None) -> None:
         """Wrap ``env`` (see the class docstring)."""
         super().__init__(env)
+        self._state_source = state_source if state_source is not None else env.unwrapped
         if not isinstance(env.action_space, gym.spaces.Box):
             raise TypeError(f"EpisodeRecorder needs a Box action space, got {env.action_space}")
         self.record_state = record_state
@@ -179,7 +182,7 @@ class EpisodeRecorder(gym.Wrapper):
         self._states: list[NDArray[np.float64]] = []
 
     def _state(self) -> NDArray[np.float64]:
-        return np.array(self.env.unwrapped.get_state(), dtype=np.float64)
+        return np.array(self._state_source.get_state(), dtype=np.float64)
 
     def _close(self, cut: bool) -> None:
         """Store the open episode (if it has steps); ``cut`` marks its last step truncated."""
@@ -477,6 +480,16 @@ def _plan(
     )
 
 
+def _state_source(env: gym.Env) -> Any:
+    """What gives PPS's state of ``env``: its adapter when it has one, else ``unwrapped``."""
+    from pps_explore import as_linearizable
+
+    try:
+        return as_linearizable(env)
+    except TypeError:  # no state access: coverage of observations instead
+        return env.unwrapped
+
+
 def _make(env_id: str) -> gym.Env:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # Gymnasium's checker on envs without render modes
@@ -568,9 +581,9 @@ def _run(
 
     env = _make(plan.env_id)
     eval_env = _make(plan.env_id)
-    base = env.unwrapped
+    base = _state_source(env)
     has_state = callable(getattr(base, "get_state", None))
-    recorder = EpisodeRecorder(env, record_state=has_state)
+    recorder = EpisodeRecorder(env, record_state=has_state, state_source=base)
 
     old_threads = torch.get_num_threads()
     if torch_threads is not None:

@@ -21,6 +21,7 @@ from pps_explore.envs import (
 )
 
 if TYPE_CHECKING:
+    from pps_explore.adapters import FiniteDifferenceAdapter, MujocoAdapter, as_linearizable
     from pps_explore.checkpoint import ExplorationInterrupted, checkpoint_path
     from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
     from pps_explore.data.writer import Episode, check_new_dataset_id, write_dataset
@@ -35,6 +36,9 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
 _LAZY = {
+    "FiniteDifferenceAdapter": "pps_explore.adapters",
+    "MujocoAdapter": "pps_explore.adapters",
+    "as_linearizable": "pps_explore.adapters",
     "ExplorationInterrupted": "pps_explore.checkpoint",
     "checkpoint_path": "pps_explore.checkpoint",
     "to_d3rlpy_buffer": "pps_explore.data.converters",
@@ -70,12 +74,15 @@ __all__ = [
     "ALIASES",
     "Episode",
     "ExplorationInterrupted",
+    "FiniteDifferenceAdapter",
     "PAPER_ENV_IDS",
     "JaxODEEnv",
     "LinearizableEnv",
+    "MujocoAdapter",
     "PlannerConfig",
     "PlannerExplorer",
     "__version__",
+    "as_linearizable",
     "check_new_dataset_id",
     "checkpoint_path",
     "coverage",

@@ -103,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--env",
         required=True,
         help="alias (DoubleIntegrator, PlanarArm, Acrobot-cont, MountainCar-cont) or a "
-        "registered Gymnasium id whose env meets the linearizable-env contract",
+        "registered Gymnasium id whose env meets the linearizable-env contract or has an "
+        "adapter (MuJoCo: InvertedPendulum-v5, Reacher-v5)",
     )
     parser.add_argument("--steps", required=True, type=parse_count, help="transitions, e.g. 1e5")
     parser.add_argument("--seed", type=_seed, default=0, help="seed of the run (default 0)")
@@ -196,6 +197,27 @@ def main(argv: list[str] | None = None) -> None:
         _explore(args, time.perf_counter(), signals)
 
 
+def _make_env(env_id: str) -> Any:
+    """``gymnasium.make(env_id)``; a missing simulator becomes a one-line install hint."""
+    import gymnasium as gym
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return gym.make(env_id)
+    except (ImportError, gym.error.DependencyNotInstalled) as exc:
+        entry = str(gym.spec(env_id).entry_point)
+        hint = (
+            "pip install 'pps-explore[mujoco]'"
+            if "mujoco" in entry
+            else f"install what {entry.split(':')[0]} imports"
+        )
+        missing = getattr(exc, "name", None) or str(exc).splitlines()[0]
+        raise ValueError(
+            f"env {env_id} needs a package that is not installed ({missing}): {hint}"
+        ) from None
+
+
 def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
     """The command after its arguments were parsed."""
     import gymnasium as gym
@@ -215,9 +237,7 @@ def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
         if args.horizon is not None:
             overrides["horizon"] = args.horizon
         config = default_config(env_id, **overrides)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            env = gym.make(env_id)
+        env = _make_env(env_id)
         explorer = PlannerExplorer(env, config)
         checkpoint = checkpoint_path(dataset_id)
         if args.resume:

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from pps_explore.adapters import as_linearizable
 from pps_explore.checkpoint import (
     DeferredSignals,
     ExplorationInterrupted,
@@ -27,7 +28,6 @@ from pps_explore.data.writer import (
     estimated_size,
     write_dataset,
 )
-from pps_explore.envs.protocol import require_linearizable
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
@@ -58,10 +58,12 @@ class PlannerExplorer:
         dataset = PlannerExplorer(env).collect(100_000, dataset_id="pps/acrobot-cont/aqr-rrt-v0")
 
     Args:
-        env: A Gymnasium env, wrapped or not, whose ``unwrapped`` meets the
-            linearizable-env contract. The planner steps ``env.unwrapped``: it moves
-            the simulator between tree nodes with ``set_state``, so episode wrappers
-            such as ``TimeLimit`` do not apply.
+        env: A Gymnasium env, wrapped or not, that meets the linearizable-env
+            contract or gets it from an adapter (:func:`~pps_explore.adapters.as_linearizable`:
+            a Gymnasium MuJoCo env, or an env with ``get_state``/``set_state``). The
+            planner steps ``env.unwrapped`` (through the adapter): it moves the simulator
+            between tree nodes with ``set_state``, so episode wrappers such as
+            ``TimeLimit`` do not apply.
         config: Planner configuration; ``None`` takes the tuned defaults for the
             env's id (:func:`~pps_explore.planning.config.default_config`).
         blas_threads: BLAS threads while :meth:`explore` runs (``None``: leave them
@@ -69,15 +71,15 @@ class PlannerExplorer:
             ``expm`` calls 10x slower on a busy machine, so the default is 1.
 
     Raises:
-        TypeError: If the env does not meet the contract (the message names the
-            missing members).
+        TypeError: If the env does not meet the contract and no adapter applies (the
+            message names the missing members).
     """
 
     def __init__(
         self, env: gym.Env, config: PlannerConfig | None = None, *, blas_threads: int | None = 1
     ) -> None:
         """Wrap ``env`` (see the class docstring)."""
-        self.base = require_linearizable(env)
+        self.base = as_linearizable(env)
         if not isinstance(env.action_space, gym.spaces.Box):
             raise TypeError(f"PlannerExplorer needs a Box action space, got {env.action_space}")
         self.env = env

@@ -1,9 +1,10 @@
 """Check a Minari dataset made by pps-explore: structure, and every transition replayed.
 
-Replaying a transition means ``env.unwrapped.set_state(infos["state"][t])`` then
-``env.unwrapped.step(actions[t])`` on the dataset's own recovered env; the result must
-give back ``observations[t + 1]``, ``rewards[t]``, ``terminations[t]`` and
-``infos["state"][t + 1]``.
+Replaying a transition means ``set_state(infos["state"][t])`` then ``step(actions[t])``
+on the dataset's own recovered env, reset once with the run's seed and seen through
+:func:`~pps_explore.adapters.as_linearizable` (the env itself for the paper envs, the
+adapter for MuJoCo envs); the result must give back ``observations[t + 1]``,
+``rewards[t]``, ``terminations[t]`` and ``infos["state"][t + 1]``.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from pps_explore.envs.protocol import require_linearizable
+from pps_explore.adapters import as_linearizable
 
 
 @dataclass
@@ -48,7 +49,11 @@ def validate_dataset(dataset: Any, *, max_problems: int = 20) -> ValidationRepor
         The report.
     """
     report = ValidationReport()
-    env = require_linearizable(dataset.recover_environment())
+    recovered = dataset.recover_environment()
+    seed = (dataset.storage.metadata or {}).get("seed")
+    # the run's reset puts task parameters the state leaves out (Reacher's goal) in place
+    recovered.reset(seed=None if seed is None else int(seed))
+    env = as_linearizable(recovered)
 
     def problem(text: str) -> bool:
         report.problems.append(text)

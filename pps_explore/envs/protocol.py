@@ -89,7 +89,9 @@ def require_linearizable(env: gym.Env | Any) -> LinearizableEnv:
         raise TypeError(
             f"{type(base).__name__} does not meet the linearizable-env contract: missing "
             f"{', '.join(missing)} (needed: {', '.join(REQUIRED_MEMBERS)}); implement them on the "
-            "env as described in docs/environments.md#the-linearizable-env-contract"
+            "env as described in docs/environments.md#the-linearizable-env-contract, or give "
+            "it get_state/set_state and use pps_explore.FiniteDifferenceAdapter (MuJoCo envs: "
+            "pps_explore.MujocoAdapter)"
         )
     return base  # type: ignore[return-value]
 

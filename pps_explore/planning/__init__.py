@@ -6,7 +6,7 @@ environment.
 
 from pps_explore.planning.aqr import AQRMetric, aqr_cost_reference, aqr_features
 from pps_explore.planning.config import PlannerConfig, default_config
-from pps_explore.planning.linear import affine_discretize
+from pps_explore.planning.linear import affine_continuize, affine_discretize
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
 from pps_explore.planning.samplers import Sampler, UniformSampler
 from pps_explore.planning.steering import MPCSettings, MPCSteer
@@ -24,6 +24,7 @@ __all__ = [
     "default_config",
     "MPCSettings",
     "MPCSteer",
+    "affine_continuize",
     "affine_discretize",
     "aqr_cost_reference",
     "aqr_features",

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
-__all__ = ["affine_discretize"]
+__all__ = ["affine_continuize", "affine_discretize"]
 
 
 def affine_discretize(
@@ -68,3 +68,84 @@ def affine_discretize(
     gen[:n, n + m] = cc
     e = expm(gen * dt)
     return e[:n, :n].copy(), e[:n, n : n + m].copy(), e[:n, n + m].copy()
+
+
+def affine_continuize(
+    G: ArrayLike, H: ArrayLike, g: ArrayLike, dt: float, *, max_imag: float = 1e-8
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], bool]:
+    """The inverse of :func:`affine_discretize`: continuous-time ``(A, B, c)`` of a step model.
+
+    The augmented one-step matrix ``M = [[G, H, g], [0, I, 0], [0, 0, 1]]`` is
+    ``e^{Z dt}`` for the augmented generator ``Z = [[A, B, c], [0, 0, 0], [0, 0, 0]]``,
+    so ``Z = log(M) / dt`` with the principal matrix logarithm, and
+    ``affine_discretize(A, B, c, dt)`` gives back ``(G, H, g)`` (to round-off).  The
+    planner's MPC then predicts with exactly the discrete model it was given, and the
+    AQR metric gets the continuous-time model it needs.
+
+    The principal logarithm is real only when ``G`` has no eigenvalue on the closed
+    negative real axis; a sampled step model can have one (a clipped coordinate gives
+    ``0``, a contact a negative one).  Then, or when the logarithm is inaccurate, the
+    first-order generator ``(M - I) / dt`` is returned instead (the forward-difference
+    model that still reproduces ``(G, H, g)`` to first order in ``dt``), and
+    ``exact`` is ``False``.
+
+    Args:
+        G: One-step state Jacobian, shape ``(n, n)``.
+        H: One-step input Jacobian, shape ``(n, m)``.
+        g: One-step drift ``x_{k+1} - x_k`` at the linearisation point, shape ``(n,)``.
+        dt: The step's duration in seconds (``> 0``).
+        max_imag: Largest imaginary part (relative to the norm of the result) accepted
+            from the logarithm.
+
+    Returns:
+        ``(A, B, c, exact)``: the continuous-time model and whether it is the exact
+        inverse (``False``: the first-order fallback).
+
+    Raises:
+        ValueError: For shape mismatches, a non-positive ``dt`` or non-finite input.
+    """
+    from scipy.linalg import logm
+
+    gm = np.asarray(G, dtype=np.float64)
+    hm = np.asarray(H, dtype=np.float64)
+    gv = np.asarray(g, dtype=np.float64).reshape(-1)
+    if gm.ndim != 2 or gm.shape[0] != gm.shape[1]:
+        raise ValueError(f"G must be square (n, n), got shape {gm.shape}")
+    n = gm.shape[0]
+    if hm.ndim == 1 and hm.shape[0] == n:
+        hm = hm[:, None]
+    if hm.ndim != 2 or hm.shape[0] != n:
+        raise ValueError(f"H must have shape ({n}, m), got shape {hm.shape}")
+    if gv.shape != (n,):
+        raise ValueError(f"g must have shape ({n},), got shape {gv.shape}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite, got {dt}")
+    if not (np.isfinite(gm).all() and np.isfinite(hm).all() and np.isfinite(gv).all()):
+        raise ValueError("G, H and g must be finite")
+    m = hm.shape[1]
+    big = np.eye(n + m + 1)
+    big[:n, :n] = gm
+    big[:n, n : n + m] = hm
+    big[:n, n + m] = gv
+    exact = False
+    eig = np.linalg.eigvals(gm)
+    on_negative_axis = np.any(
+        (np.abs(eig.imag) <= 1e-12 * max(1.0, np.abs(eig).max())) & (eig.real <= 0.0)
+    )
+    if not on_negative_axis:
+        with np.errstate(all="ignore"):
+            try:
+                log = logm(big)
+            except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - scipy internals
+                log = None
+        if log is not None and np.isfinite(log).all():
+            scale = max(1.0, float(np.abs(log).max()))
+            if float(np.abs(np.imag(log)).max()) <= max_imag * scale:
+                z = np.real(log) / dt
+                # accept only what discretises back to the given model
+                back = expm(z * dt)
+                if np.allclose(back, big, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(big).max())):
+                    exact = True
+    if not exact:
+        z = (big - np.eye(n + m + 1)) / dt
+    return z[:n, :n].copy(), z[:n, n : n + m].copy(), z[:n, n + m].copy(), exact

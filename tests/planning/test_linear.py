@@ -51,3 +51,53 @@ def test_shapes_and_validation() -> None:
         affine_discretize(np.zeros((2, 2)), np.ones((3, 1)), np.zeros(2), 0.1)
     with pytest.raises(ValueError, match="finite"):
         affine_discretize(np.full((2, 2), np.nan), np.ones((2, 1)), np.zeros(2), 0.1)
+
+
+@pytest.mark.parametrize(("n", "m", "dt"), [(4, 1, 0.05), (4, 2, 0.02), (2, 1, 0.2)])
+def test_continuize_inverts_discretize(n: int, m: int, dt: float) -> None:
+    from pps_explore.planning import affine_continuize
+
+    a, b, c = _random_system(7 * n + m, n, m)
+    G, H, g = affine_discretize(a, b, c, dt)
+    a2, b2, c2, exact = affine_continuize(G, H, g, dt)
+    assert exact
+    np.testing.assert_allclose(a2, a, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(b2, b, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(c2, c, rtol=1e-8, atol=1e-8)
+
+
+def test_continuize_of_a_sampled_step_predicts_it_exactly() -> None:
+    # a step model that is no ZOH of anything simple: the round trip must still hold
+    from pps_explore.planning import affine_continuize
+
+    rng = np.random.default_rng(3)
+    G = np.eye(3) + 0.05 * rng.normal(size=(3, 3))
+    H, g = 0.05 * rng.normal(size=(3, 2)), 0.01 * rng.normal(size=3)
+    a, b, c, exact = affine_continuize(G, H, g, 0.04)
+    assert exact
+    G2, H2, g2 = affine_discretize(a, b, c, 0.04)
+    np.testing.assert_allclose(G2, G, atol=1e-12)
+    np.testing.assert_allclose(H2, H, atol=1e-12)
+    np.testing.assert_allclose(g2, g, atol=1e-12)
+
+
+def test_continuize_falls_back_to_first_order_without_a_real_log() -> None:
+    # a clipped coordinate makes G singular: no real logarithm exists
+    from pps_explore.planning import affine_continuize
+
+    G = np.array([[0.0, 0.0], [0.1, 1.0]])
+    H, g = np.array([[0.0], [0.2]]), np.array([0.0, 0.3])
+    a, b, c, exact = affine_continuize(G, H, g, 0.1)
+    assert not exact
+    np.testing.assert_allclose(a, (G - np.eye(2)) / 0.1)
+    np.testing.assert_allclose(b, H / 0.1)
+    np.testing.assert_allclose(c, g / 0.1)
+
+
+def test_continuize_rejects_bad_shapes() -> None:
+    from pps_explore.planning import affine_continuize
+
+    with pytest.raises(ValueError, match="H must have shape"):
+        affine_continuize(np.eye(2), np.ones((3, 1)), np.zeros(2), 0.1)
+    with pytest.raises(ValueError, match="dt must be positive"):
+        affine_continuize(np.eye(2), np.ones((2, 1)), np.zeros(2), 0.0)
