@@ -20,9 +20,9 @@ $(CORE_STAMP): pyproject.toml $(CONSTRAINTS) | $(PY)
 	touch $@
 
 # Everything: runtime, benchmark suite (torch CPU, SB3, d3rlpy, ray for the grid),
-# MuJoCo for the MuJoCo adapter, and dev tools.
+# MuJoCo for the MuJoCo adapter, TorchRL for its loader, and dev tools.
 $(ALL_STAMP): pyproject.toml $(CONSTRAINTS) | $(PY)
-	$(PY) -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -e '.[bench,dev,ray,mujoco]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -e '.[bench,dev,ray,mujoco,torchrl]'
 	touch $@ $(CORE_STAMP)
 
 # The main job. Same seed, same dataset: a rerun replaces it (RUN_ARGS= to refuse instead).
@@ -45,7 +45,7 @@ format: $(ALL_STAMP)
 # Refresh the pinned set from a fresh environment resolved from pyproject's ranges.
 lock:
 	rm -rf /tmp/pps-lock-venv && $(PYTHON) -m venv /tmp/pps-lock-venv
-	/tmp/pps-lock-venv/bin/pip install --quiet 'torch==2.13.0' 'gymnasium==1.0.0' -e '.[bench,dev,ray,mujoco]'
+	/tmp/pps-lock-venv/bin/pip install --quiet 'torch==2.13.0' 'gymnasium==1.0.0' -e '.[bench,dev,ray,mujoco,torchrl]'
 	{ sed -n '1,/^# Regenerate/p' $(CONSTRAINTS); /tmp/pps-lock-venv/bin/pip freeze --exclude-editable \
 	  | sed 's/^torch==\(.*\)+cpu/torch==\1/'; } > $(CONSTRAINTS).new
 	mv $(CONSTRAINTS).new $(CONSTRAINTS)

@@ -59,7 +59,7 @@ from numpy.typing import NDArray
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
-from pps_explore import to_d3rlpy_buffer, to_d4rl_dict
+from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 
 __all__ = [
     "BATCH_SIZE",
@@ -363,11 +363,13 @@ def _normalise_d3rlpy_rewards(
 class SB3SAC:
     """Stable-Baselines3 ``SAC`` whose replay buffer holds the dataset, never the env's steps.
 
-    The buffer has exactly ``dataset.total_steps`` slots, filled once from
-    :func:`to_d4rl_dict`: actions scaled into ``[-1, 1]`` by ``policy.scale_action``
-    (SB3's convention for squashed policies), the real next observation of every
-    transition (also at episode ends), ``dones`` = terminations only (a truncation is
-    no terminal for bootstrapping). Training is ``model.train(gradient_steps, batch_size)``
+    The buffer is :func:`~pps_explore.data.converters.to_sb3_replay_buffer`'s, with
+    exactly ``dataset.total_steps`` slots and normalised rewards: actions scaled into
+    ``[-1, 1]`` as ``policy.scale_action`` does (SB3's convention for squashed policies),
+    the real next observation of every transition (also at episode ends), and
+    truncations stored as SB3's timeouts, so that sampled ``dones`` are terminations only
+    (a truncation is no terminal for bootstrapping). Training is
+    ``model.train(gradient_steps, batch_size)``
     with a logger that writes nothing; ``model.learn`` (which steps the env) is never
     called.
 
@@ -424,22 +426,9 @@ class SB3SAC:
             verbose=0,
         )
         self.model.set_logger(Logger(folder=None, output_formats=[]))
-        self._fill_buffer(data, normalization)
-
-    def _fill_buffer(self, data: Mapping[str, NDArray[Any]], norm: RewardNormalization) -> None:
-        rb = self.model.replay_buffer
-        n = len(data["rewards"])
-        if rb.buffer_size != n or rb.n_envs != 1 or rb.optimize_memory_usage:
-            raise RuntimeError("unexpected SB3 replay buffer layout")
-        rb.observations[:, 0] = data["observations"]
-        rb.next_observations[:, 0] = data["next_observations"]
-        rb.actions[:, 0] = self.model.policy.scale_action(
-            np.asarray(data["actions"], dtype=np.float32).reshape(n, -1)
-        )
-        rb.rewards[:, 0] = norm.apply(data["rewards"])
-        rb.dones[:, 0] = data["terminals"]
-        rb.timeouts[:, 0] = 0.0  # dones already exclude truncations
-        rb.pos, rb.full = 0, True  # what n calls of rb.add leave behind
+        buffer = to_sb3_replay_buffer(dataset, device=self.model.device)
+        buffer.rewards[:, 0] = normalization.apply(data["rewards"])
+        self.model.replay_buffer = buffer
 
     def update(self, n_steps: int) -> None:
         """Take ``n_steps`` gradient steps (``model.train``)."""
@@ -471,7 +460,7 @@ class SB3SAC:
             "n_critics": m.critic.n_critics,
             "share_features_extractor": m.critic.share_features_extractor,
             "use_sde": m.use_sde,
-            "handle_timeout_termination": "dones = terminations only; timeouts all 0",
+            "handle_timeout_termination": "dones = episode ends; timeouts = truncations",
             "device": str(m.device),
         }
 

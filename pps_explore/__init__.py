@@ -23,7 +23,12 @@ from pps_explore.envs import (
 if TYPE_CHECKING:
     from pps_explore.adapters import FiniteDifferenceAdapter, MujocoAdapter, as_linearizable
     from pps_explore.checkpoint import ExplorationInterrupted, checkpoint_path
-    from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
+    from pps_explore.data.converters import (
+        to_d3rlpy_buffer,
+        to_d4rl_dict,
+        to_sb3_replay_buffer,
+        to_torchrl_replay_buffer,
+    )
     from pps_explore.data.writer import Episode, check_new_dataset_id, write_dataset
     from pps_explore.envs.base import JaxODEEnv
     from pps_explore.explorer import PlannerExplorer, default_dataset_id
@@ -43,6 +48,8 @@ _LAZY = {
     "checkpoint_path": "pps_explore.checkpoint",
     "to_d3rlpy_buffer": "pps_explore.data.converters",
     "to_d4rl_dict": "pps_explore.data.converters",
+    "to_sb3_replay_buffer": "pps_explore.data.converters",
+    "to_torchrl_replay_buffer": "pps_explore.data.converters",
     "Episode": "pps_explore.data.writer",
     "check_new_dataset_id": "pps_explore.data.writer",
     "write_dataset": "pps_explore.data.writer",
@@ -93,5 +100,7 @@ __all__ = [
     "resolve_env_id",
     "to_d3rlpy_buffer",
     "to_d4rl_dict",
+    "to_sb3_replay_buffer",
+    "to_torchrl_replay_buffer",
     "write_dataset",
 ]

@@ -230,8 +230,10 @@ def test_sb3_buffer_holds_the_dataset(minari_root) -> None:
         np.testing.assert_array_equal(rb.next_observations[end, 0], ep.observations[-1])
     np.testing.assert_allclose(rb.actions[:, 0], actions / 2.0, rtol=1e-6)  # Box(-2, 2) -> [-1, 1]
     assert np.abs(rb.actions).max() <= 1.0
-    np.testing.assert_array_equal(rb.dones[:, 0], terminations.astype(np.float32))
-    assert rb.dones.sum() == 2 and not rb.timeouts.any()
+    truncations = np.concatenate([ep.truncations for ep in episodes])
+    np.testing.assert_array_equal(rb.dones[:, 0], terminations | truncations)  # episode ends
+    np.testing.assert_array_equal(rb.timeouts[:, 0], truncations & ~terminations)
+    assert (rb.dones * (1 - rb.timeouts)).sum() == 2  # what SAC.train bootstraps with
     batch = rb.sample(256)  # what SAC.train bootstraps with
     assert set(np.unique(batch.dones.numpy())) <= {0.0, 1.0}
     assert batch.dones.sum() > 0
