@@ -1,0 +1,575 @@
+"""The documentation runs as written, names only what exists, and links resolve.
+
+- Every fenced ``python`` block of README.md, docs/*.md and datasets/*.md is
+  executed, one pytest case per block (id ``file:line``, the line of the opening
+  fence). The blocks of one page run in order in one fresh interpreter (later blocks
+  use the names of earlier ones, as for a reader who pastes them into one session),
+  with an empty working directory and its own empty Minari root
+  (``MINARI_DATASETS_PATH``). Tracebacks point at the Markdown file and line. Pages
+  run ``WORKERS`` at a time, each with one OpenMP/BLAS thread.
+- A block directly preceded by the line ``<!-- docs-test: skip -->`` (or
+  ``<!-- docs-test: skip: why -->``) is not run. Keep that for blocks that need hours
+  or a GPU, and say why next to it.
+- A page that loads a paper-env dataset it does not make
+  (``minari.load_dataset("pps/acrobot-cont/aqr-rrt-v0")`` after "run ``make run``")
+  gets a small one (``PREBUILT_STEPS`` transitions, the default recipe otherwise),
+  made once per session and copied into the page's Minari root.
+- Paper-scale step counts in ``.collect(N)`` / ``.explore(N)`` (``N > MAX_STEPS``) run
+  with ``SHRUNK_STEPS`` transitions, so that the whole test stays well under two
+  minutes. The code path and the API are the ones the page shows; the dataset cards in
+  datasets/ record the paper-scale runs.
+- Every ``pps-explore`` command in a bash block or an inline code span uses only flags
+  that ``pps-explore --help`` (``pps-explore validate --help``) lists, and so does
+  every inline ``--flag`` span in a paragraph about ``pps-explore`` alone. Commands with a
+  small ``--steps`` (at most ``MAX_STEPS``) are run, in order, in the page's own Minari
+  root, and so is ``pps-explore validate ID`` of a dataset they made.
+- Relative links, and their ``#anchors``, point at files and headings that exist.
+- docs/api.md equals what ``python -m tests.gen_api`` generates now.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import textwrap
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from tests import gen_api
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+EXE = shutil.which("pps-explore", path=str(BIN)) or "pps-explore"
+
+GENERATED = {"docs/api.md"}
+"""Pages generated from the code: checked against the generator, not executed."""
+
+SKIP_MARK = re.compile(r"^<!--\s*docs-test:\s*skip\b.*-->\s*$")
+MAX_STEPS = 5_000
+"""Largest step count a docs example or command runs with as written."""
+SHRUNK_STEPS = 2_000
+"""Step count that replaces a larger one in ``.collect(N)`` / ``.explore(N)``."""
+PREBUILT_STEPS = 2_000
+"""Transitions of a dataset made for a page that loads it without making it."""
+FILE_TIMEOUT_S = 240
+WORKERS = 2
+"""Pages run at the same time (each in its own interpreter)."""
+
+
+def doc_files() -> list[Path]:
+    """README.md, docs/*.md and datasets/*.md, in a fixed order."""
+    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return files + sorted((ROOT / "datasets").glob("*.md"))
+
+
+def rel(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix()
+
+
+@dataclass(frozen=True)
+class Block:
+    """One fenced code block."""
+
+    file: str
+    line: int
+    """1-based line of the opening fence."""
+    lang: str
+    code: str
+    skip: bool
+
+    @property
+    def label(self) -> str:
+        return f"{self.file}:{self.line}"
+
+
+_FENCE = re.compile(r"^(?P<indent>\s*)(?P<fence>`{3,}|~{3,})(?P<lang>[\w+-]*)\s*$")
+
+
+def parse_blocks(path: Path, name: str | None = None) -> list[Block]:
+    """The fenced code blocks of a Markdown file (indented ones, in lists, included).
+
+    Args:
+        path: The Markdown file.
+        name: The file's name in the block labels (default: its path in the repository).
+    """
+    name = rel(path) if name is None else name
+    lines = path.read_text(encoding="utf-8").splitlines()
+    blocks: list[Block] = []
+    i = 0
+    while i < len(lines):
+        match = _FENCE.match(lines[i])
+        if not match:
+            i += 1
+            continue
+        fence, indent = match["fence"], len(match["indent"])
+        start, body = i, []
+        i += 1
+        while i < len(lines):
+            close = _FENCE.match(lines[i])
+            if close and close["fence"][0] == fence[0] and len(close["fence"]) >= len(fence):
+                if not close["lang"]:
+                    break
+            body.append(lines[i][indent:] if lines[i][:indent].strip() == "" else lines[i])
+            i += 1
+        skip = start > 0 and bool(SKIP_MARK.match(lines[start - 1].strip()))
+        blocks.append(Block(name, start + 1, match["lang"].lower(), "\n".join(body) + "\n", skip))
+        i += 1
+    return blocks
+
+
+def python_blocks() -> list[Block]:
+    return [
+        b
+        for path in doc_files()
+        if rel(path) not in GENERATED
+        for b in parse_blocks(path)
+        if b.lang in ("python", "py")
+    ]
+
+
+# --------------------------------------------------------------------- python blocks
+
+_BIG_COUNT = re.compile(r"(\.(?:collect|explore)\(\s*)(\d[\d_]*)")
+
+
+def shrink(code: str) -> str:
+    """Replace step counts above ``MAX_STEPS`` in ``.collect(N)`` / ``.explore(N)``."""
+
+    def repl(match: re.Match[str]) -> str:
+        count = int(match[2].replace("_", ""))
+        return match[1] + (str(SHRUNK_STEPS) if count > MAX_STEPS else match[2])
+
+    return _BIG_COUNT.sub(repl, code)
+
+
+_LOADED = re.compile(r"""load_dataset\(\s*["']([^"']+)["']""")
+_MADE = re.compile(r"""dataset_id\s*=\s*["']([^"']+)["']""")
+
+
+def datasets_needed(blocks: list[Block]) -> list[str]:
+    """Dataset ids the blocks load before (or without) making them."""
+    made: set[str] = set()
+    needed: list[str] = []
+    for block in blocks:
+        for line in block.code.splitlines():
+            for dataset_id in _LOADED.findall(line):
+                if dataset_id not in made and dataset_id not in needed:
+                    needed.append(dataset_id)
+            made.update(_MADE.findall(line))
+    return needed
+
+
+_DRIVER = textwrap.dedent(
+    """
+    import json, sys, time, traceback
+
+    blocks = json.load(open(sys.argv[1], encoding="utf-8"))
+    status = open(sys.argv[2], "a", encoding="utf-8")
+    namespace = {"__name__": "__main__"}
+    for block in blocks:
+        start = time.perf_counter()
+        try:
+            source = "\\n" * block["line"] + block["code"]
+            exec(compile(source, block["path"], "exec"), namespace)
+        except BaseException:
+            error = traceback.format_exc()
+            status.write(json.dumps({"label": block["label"], "ok": False, "error": error}))
+            status.write("\\n")
+            status.flush()
+            sys.exit(1)
+        seconds = time.perf_counter() - start
+        status.write(json.dumps({"label": block["label"], "ok": True, "seconds": seconds}))
+        status.write("\\n")
+        status.flush()
+    """
+)
+
+_PREBUILD = textwrap.dedent(
+    """
+    import sys, warnings
+    import gymnasium as gym
+    from pps_explore import PAPER_ENV_IDS, PlannerExplorer, default_dataset_id
+
+    warnings.simplefilter("ignore")
+    by_id = {default_dataset_id(env_id): env_id for env_id in PAPER_ENV_IDS}
+    steps = int(sys.argv[1])
+    for dataset_id in sys.argv[2:]:
+        if dataset_id not in by_id:
+            sys.exit(f"no recipe for {dataset_id!r}: the docs test can make only {sorted(by_id)}")
+        PlannerExplorer(gym.make(by_id[dataset_id])).collect(steps, dataset_id=dataset_id)
+    """
+)
+
+
+def _env(root: Path) -> dict[str, str]:
+    env = {**os.environ, "MINARI_DATASETS_PATH": str(root), "PYTHONUNBUFFERED": "1"}
+    # One thread per interpreter for torch (OpenMP) and BLAS: pages run side by side,
+    # and oversubscribed OpenMP threads make torch's small updates many times slower.
+    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
+    env.pop("PYTHONPATH", None)
+    return env
+
+
+def prebuild(dataset_ids: list[str], root: Path) -> None:
+    """Make small versions of the datasets a page loads but does not make, in ``root``."""
+    if not dataset_ids:
+        return
+    out = subprocess.run(
+        [sys.executable, "-c", _PREBUILD, str(PREBUILT_STEPS), *dataset_ids],
+        capture_output=True,
+        text=True,
+        cwd=root,
+        env=_env(root),
+        timeout=FILE_TIMEOUT_S,
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"making {dataset_ids} failed:\n{out.stderr[-4000:]}")
+
+
+def copy_datasets(dataset_ids: list[str], source: Path, target: Path) -> None:
+    """Copy datasets (and their namespace metadata) from one Minari root to another."""
+    for dataset_id in dataset_ids:
+        shutil.copytree(source / dataset_id, target / dataset_id)
+        for parent in Path(dataset_id).parents:
+            meta = source / parent / "namespace_metadata.json"
+            if parent != Path(".") and meta.exists() and not (target / parent / meta.name).exists():
+                shutil.copy2(meta, target / parent / meta.name)
+
+
+def run_page(blocks: list[Block], work: Path, datasets: Path | None) -> dict[str, dict]:
+    """Run one page's python blocks in one fresh interpreter; the result of each block.
+
+    Args:
+        blocks: The page's blocks to run, in order.
+        work: An empty directory for the page (its Minari root, cwd and status file).
+        datasets: Minari root holding the prebuilt datasets the page loads, if any.
+
+    Returns:
+        By block label: ``{"ok": True, "seconds": s}``, ``{"ok": False, "error": text}``
+        or ``{"ok": None, "after": label}`` for a block not reached.
+    """
+    root, cwd = work / "minari", work / "cwd"
+    root.mkdir()
+    cwd.mkdir()
+    if datasets is not None:
+        copy_datasets(datasets_needed(blocks), datasets, root)
+    payload = [
+        {"label": b.label, "path": str(ROOT / b.file), "line": b.line, "code": shrink(b.code)}
+        for b in blocks
+    ]
+    (work / "blocks.json").write_text(json.dumps(payload), encoding="utf-8")
+    status = work / "status.jsonl"
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", _DRIVER, str(work / "blocks.json"), str(status)],
+            capture_output=True,
+            text=True,
+            cwd=cwd,
+            env=_env(root),
+            timeout=FILE_TIMEOUT_S,
+        )
+        tail = (out.stdout + out.stderr)[-4000:]
+    except subprocess.TimeoutExpired as exc:
+        tail = f"timed out after {FILE_TIMEOUT_S} s\n{exc.stderr or ''}"[-4000:]
+    results: dict[str, dict] = {}
+    lines = status.read_text(encoding="utf-8").splitlines() if status.exists() else []
+    for line in lines:
+        record = json.loads(line)
+        results[record["label"]] = record
+    reason = None  # the block whose failure stopped the page
+    for block in blocks:
+        if block.label in results:
+            if not results[block.label]["ok"]:
+                reason = block.label
+        elif reason is not None:
+            results[block.label] = {"ok": None, "after": reason}
+        else:  # the interpreter died (or timed out) inside this block
+            results[block.label] = {"ok": False, "error": f"the process died:\n{tail}"}
+            reason = block.label
+    return results
+
+
+@pytest.fixture(scope="session")
+def page_results(request, tmp_path_factory) -> Iterator[dict[str, Future[dict[str, dict]]]]:
+    """Start the selected pages, ``WORKERS`` at a time; a future of results per page.
+
+    The small datasets that pages load without making them are built first (one
+    interpreter for all), while the pages that need none already run.
+    """
+    selected = {
+        item.callspec.params["block"].file
+        for item in request.session.items
+        if getattr(item, "originalname", None) == "test_python_block_runs"
+        and not item.callspec.params["block"].skip
+    }
+    pages = {
+        file: [b for b in python_blocks() if b.file == file and not b.skip]
+        for file in sorted(selected)
+    }
+    needed = sorted({d for blocks in pages.values() for d in datasets_needed(blocks)})
+    datasets = tmp_path_factory.mktemp("docs-prebuilt")
+    pool = ThreadPoolExecutor(max_workers=WORKERS)
+    built = pool.submit(prebuild, needed, datasets)  # first: it never waits on a page
+
+    def job(file: str) -> dict[str, dict]:
+        blocks = pages[file]
+        source = None
+        if datasets_needed(blocks):
+            built.result()
+            source = datasets
+        return run_page(blocks, tmp_path_factory.mktemp("docs-page"), source)
+
+    order = sorted(pages, key=lambda f: bool(datasets_needed(pages[f])))
+    futures = {file: pool.submit(job, file) for file in order}
+    yield futures
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.mark.parametrize("block", python_blocks(), ids=lambda b: b.label)
+def test_python_block_runs(block: Block, page_results) -> None:
+    if block.skip:
+        pytest.skip("marked <!-- docs-test: skip -->")
+    result = page_results[block.file].result()[block.label]
+    if result["ok"] is None:
+        pytest.skip(f"not reached: {result['after']} failed first")
+    assert result["ok"], f"{block.label} failed:\n{result['error']}"
+
+
+# ----------------------------------------------------------------- the parser itself
+
+
+def test_block_parser_finds_fences_markers_and_lines(tmp_path) -> None:
+    page = tmp_path / "page.md"
+    page.write_text(
+        "# t\n\n```python\nx = 1\n```\n\n<!-- docs-test: skip: needs a GPU -->\n"
+        "```python\nraise SystemExit(1)\n```\n\n- item\n\n  ```bash\n  echo hi\n  ```\n",
+        encoding="utf-8",
+    )
+    blocks = parse_blocks(page, name="page.md")
+    assert [(b.label, b.lang, b.code, b.skip) for b in blocks] == [
+        ("page.md:3", "python", "x = 1\n", False),
+        ("page.md:8", "python", "raise SystemExit(1)\n", True),
+        ("page.md:14", "bash", "echo hi\n", False),
+    ]
+    assert shrink("e.collect(100_000, dataset_id='x')") == "e.collect(2000, dataset_id='x')"
+    assert shrink("e.collect(3_000)") == "e.collect(3_000)"
+    assert datasets_needed(
+        [Block("p", 1, "python", "minari.load_dataset('a')\nc(1, dataset_id='b')\n", False)]
+        + [Block("p", 5, "python", "minari.load_dataset('b')\n", False)]
+    ) == ["a"]
+
+
+# ---------------------------------------------------------------- pps-explore flags
+
+
+@cache
+def cli_flags(subcommand: str = "") -> frozenset[str]:
+    """The ``--flags`` that ``pps-explore [subcommand] --help`` lists."""
+    args = [EXE, *([subcommand] if subcommand else []), "--help"]
+    out = subprocess.run(args, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return frozenset(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", out.stdout))
+
+
+_COMMAND = re.compile(r"(?:^|[\s`(=])(?:\S*/)?pps-explore\s+(?P<args>[^`#|;&\n]*)")
+_INLINE = re.compile(r"`([^`\n]+)`")
+_FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
+
+
+@dataclass(frozen=True)
+class Command:
+    file: str
+    line: int
+    args: tuple[str, ...]
+
+    @property
+    def subcommand(self) -> str:
+        return "validate" if self.args[:1] == ("validate",) else ""
+
+
+def pps_commands() -> list[Command]:
+    """``pps-explore ...`` command lines in bash blocks and inline code spans."""
+    commands: list[Command] = []
+    for path in doc_files():
+        if rel(path) in GENERATED:
+            continue
+        for block in parse_blocks(path):
+            if block.lang not in ("bash", "sh", "shell", "console", ""):
+                continue
+            for offset, line in enumerate(block.code.splitlines(), start=1):
+                for match in _COMMAND.finditer(line):
+                    args = tuple(shlex.split(match["args"], comments=True))
+                    commands.append(Command(block.file, block.line + offset, args))
+        in_fence = False
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if _FENCE.match(line):
+                in_fence = not in_fence
+                continue
+            if in_fence:
+                continue
+            for span in _INLINE.findall(line):
+                for match in _COMMAND.finditer(" " + span):
+                    args = tuple(shlex.split(match["args"], comments=True))
+                    commands.append(Command(rel(path), number, args))
+    return commands
+
+
+def inline_flags() -> list[tuple[str, int, str]]:
+    """Inline ``--flag`` spans in paragraphs that speak of ``pps-explore`` only.
+
+    A paragraph (lines between blank lines, outside code fences) counts when it
+    names ``pps-explore`` and no other command (``python -m``, ``baselines``,
+    ``pytest``), so its flags are ``pps-explore``'s.
+    """
+    found: list[tuple[str, int, str]] = []
+    for path in doc_files():
+        if rel(path) in GENERATED:
+            continue
+        paragraph: list[tuple[int, str]] = []
+        in_fence = False
+        lines = path.read_text(encoding="utf-8").splitlines() + [""]
+        for number, line in enumerate(lines, start=1):
+            if _FENCE.match(line):
+                in_fence = not in_fence
+                paragraph = []
+                continue
+            if in_fence:
+                continue
+            if line.strip():
+                paragraph.append((number, line))
+                continue
+            text = " ".join(t for _, t in paragraph)
+            if "pps-explore" in text and not re.search(r"python -m|baselines|pytest", text):
+                for n, t in paragraph:
+                    for span in _INLINE.findall(t):
+                        if span.startswith("--"):
+                            found.append((rel(path), n, span.split()[0]))
+            paragraph = []
+    return found
+
+
+def test_docs_name_only_existing_pps_explore_flags() -> None:
+    commands = pps_commands()
+    assert len(commands) >= 5, "the command finder found (almost) no pps-explore commands"
+    stale = []
+    for command in commands:
+        known = cli_flags(command.subcommand) | {"--help"}
+        for token in command.args:
+            flag = token.split("=", 1)[0]
+            if _FLAG.fullmatch(flag) and flag not in known:
+                stale.append(f"{command.file}:{command.line}: pps-explore {flag}")
+    for file, line, flag in inline_flags():
+        if flag not in cli_flags() | cli_flags("validate"):
+            stale.append(f"{file}:{line}: `{flag}` (in a paragraph about pps-explore)")
+    assert not stale, "flags that `pps-explore --help` does not list:\n" + "\n".join(stale)
+
+
+def _small(command: Command) -> bool:
+    args = list(command.args)
+    if "--steps" not in args or command.subcommand:
+        return False
+    value = args[args.index("--steps") + 1]
+    try:
+        return float(value.replace("_", "")) <= MAX_STEPS
+    except ValueError:
+        return False
+
+
+def _small_command_pages() -> list[str]:
+    return sorted({c.file for c in pps_commands() if _small(c)})
+
+
+@pytest.mark.parametrize("file", _small_command_pages())
+def test_small_pps_explore_commands_run(file: str, tmp_path) -> None:
+    root = tmp_path / "minari"
+    root.mkdir()
+    made: set[str] = set()
+    for command in (c for c in pps_commands() if c.file == file):
+        args = list(command.args)
+        if command.subcommand == "validate":
+            if args[1] not in made:
+                continue
+        elif not _small(command):
+            continue
+        out = subprocess.run(
+            [EXE, *args],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            env=_env(root),
+            timeout=FILE_TIMEOUT_S,
+        )
+        where = f"{command.file}:{command.line}: pps-explore {' '.join(args)}"
+        assert out.returncode == 0, f"{where} failed:\n{out.stderr[-3000:]}"
+        match = re.search(r"^dataset\s+(\S+)$", out.stdout, re.MULTILINE)
+        if match:
+            made.add(match[1])
+
+
+# ------------------------------------------------------------------------ links
+
+_LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def headings_slugs(path: Path) -> set[str]:
+    """GitHub's anchors of a Markdown file's headings (``-1``, ``-2`` for repeats)."""
+    slugs: set[str] = set()
+    in_fence = False
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if _FENCE.match(line):
+            in_fence = not in_fence
+            continue
+        match = None if in_fence else re.match(r"^#{1,6}\s+(.*?)\s*#*\s*$", line)
+        if match:
+            base = gen_api.slug(match[1])
+            slug, n = base, 0
+            while slug in slugs:
+                n += 1
+                slug = f"{base}-{n}"
+            slugs.add(slug)
+    return slugs
+
+
+def test_relative_links_and_anchors_resolve() -> None:
+    broken = []
+    for path in doc_files():
+        in_fence = False
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if _FENCE.match(line):
+                in_fence = not in_fence
+                continue
+            if in_fence:
+                continue
+            for target in _LINK.findall(re.sub(r"`[^`]*`", "", line)):
+                if re.match(r"^[a-z]+:", target):
+                    continue  # http(s), mailto: not checked here
+                file, _, anchor = target.partition("#")
+                dest = (path.parent / file).resolve() if file else path
+                where = f"{rel(path)}:{number}: {target}"
+                if not dest.exists():
+                    broken.append(f"{where} (no such file)")
+                elif anchor and dest.suffix == ".md" and anchor not in headings_slugs(dest):
+                    broken.append(f"{where} (no such heading)")
+    assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+# ------------------------------------------------------------------------ api page
+
+
+def test_api_md_is_current() -> None:
+    current = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    assert current == gen_api.render(), (
+        "docs/api.md differs from the code's public API and docstrings; regenerate it "
+        f"from the repository root with:  {gen_api.REGENERATE}"
+    )
