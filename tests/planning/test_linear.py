@@ -101,3 +101,26 @@ def test_continuize_rejects_bad_shapes() -> None:
         affine_continuize(np.eye(2), np.ones((3, 1)), np.zeros(2), 0.1)
     with pytest.raises(ValueError, match="dt must be positive"):
         affine_continuize(np.eye(2), np.ones((2, 1)), np.zeros(2), 0.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fast_log_equals_scipy_logm(seed: int) -> None:
+    # the planner's own matrix logarithm against SciPy's (an independent algorithm)
+    from scipy.linalg import logm
+
+    from pps_explore.planning.linear import _log_near_identity
+
+    rng = np.random.default_rng(seed)
+    n = 3 + seed
+    m = np.eye(n) + rng.normal(size=(n, n)) * (0.05 + 0.3 * seed)
+    np.testing.assert_allclose(_log_near_identity(m), np.real(logm(m)), atol=1e-10)
+
+
+def test_fast_log_of_a_defective_matrix() -> None:
+    # a pure integrator's step model is a Jordan block: no eigenvector basis
+    from pps_explore.planning.linear import _log_near_identity
+
+    jordan = np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.3], [0.0, 0.0, 1.0]])
+    nilpotent = jordan - np.eye(3)
+    want = nilpotent - nilpotent @ nilpotent / 2  # log(I + N) for N^3 = 0
+    np.testing.assert_allclose(_log_near_identity(jordan), want, atol=1e-13)
