@@ -12,7 +12,8 @@ The grid follows the paper's protocol (sections "Experimental Evaluation" and "R
   :class:`pps_explore.PlannerExplorer` with ``default_config(env_id, seed=seed)``;
   ``ddpg`` and ``sac`` are Stable-Baselines3 trained online by
   :func:`baselines.collect.collect`, which records every transition they saw and their
-  "direct" learning curve. Each cell writes the Minari dataset
+  "direct" learning curve; ``pps-ra`` (only on request, ``--collectors``) is ``pps``
+  with ``sampler="reward-adaptive"``. Each cell writes the Minari dataset
   ``repro-<preset>/<env-slug>/<collector>-s<seed>-v0`` (e.g.
   ``repro-quick/acrobot-cont/sac-s2-v0``) and ``<out>/cells/collect/<env>/<collector>-s<seed>.json``
   (coverage, steps, episodes, wall time, dataset id, and for ``ddpg``/``sac`` the direct
@@ -114,9 +115,11 @@ from typing import Any
 from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
 
 __all__ = [
+    "ALL_COLLECTORS",
     "COLLECTORS",
     "ENVS",
     "PAPER_TABLE1",
+    "PPS_SAMPLERS",
     "PRESETS",
     "Cell",
     "Estimate",
@@ -147,12 +150,19 @@ EPISODE_STEPS = {
     "PlanarArm": 200,
     "Acrobot-cont": 500,
     "MountainCar-cont": 999,
+    "InvertedPendulum-v5": 1000,
+    "Reacher-v5": 50,
 }
 """``max_episode_steps`` of each env (an evaluation episode's length at most)."""
 COLLECTORS = ("pps", "ddpg", "sac")
+"""The paper's collectors: what the presets run."""
+PPS_SAMPLERS = {"pps": "uniform", "pps-ra": "reward-adaptive"}
+"""The PPS collectors and the target sampler of each (all else is ``default_config``)."""
+ALL_COLLECTORS = (*COLLECTORS, "pps-ra")
+"""What ``--collectors`` accepts: the paper's and ``pps-ra`` (the reward-adaptive sampler)."""
 TABLE_COLUMNS = ("ddpg", "sac", "pps")
-COLLECTOR_TITLES = {"ddpg": "DDPG", "sac": "SAC", "pps": "PPS"}
-INDIRECT_METHODS = {"ddpg": "SAC(D_DDPG)", "sac": "SAC(D_SAC)", "pps": "PPS"}
+COLLECTOR_TITLES = {"ddpg": "DDPG", "sac": "SAC", "pps": "PPS", "pps-ra": "PPS-RA"}
+INDIRECT_METHODS = {"ddpg": "SAC(D_DDPG)", "sac": "SAC(D_SAC)", "pps": "PPS", "pps-ra": "PPS-RA"}
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "DoubleIntegrator": {"ddpg": (22.5, 2.4), "sac": (18.9, 4.8), "pps": (93.7, 1.0)},
     "PlanarArm": {"ddpg": (32.1, 3.0), "sac": (9.3, 2.0), "pps": (84.6, 0.5)},
@@ -280,6 +290,18 @@ PRESETS: dict[str, Preset] = {
         offline_steps=5_000,
         eval_every=1_000,
     ),
+    "mujoco": Preset(
+        name="mujoco",
+        summary="beyond the paper: InvertedPendulum-v5 and Reacher-v5 (MuJoCo adapter), "
+        "PPS vs SB3 SAC, 3 seeds, 1e4 steps, 5e3 offline updates, 5 eval episodes",
+        envs=("InvertedPendulum-v5", "Reacher-v5"),
+        seeds=(0, 1, 2),
+        collect_steps=10_000,
+        offline_steps=5_000,
+        eval_every=1_000,
+        eval_episodes=5,
+        collectors=("pps", "sac"),
+    ),
     "paper": Preset(
         name="paper",
         summary="the paper: 4 envs, 10 seeds, 1e5 steps, 2e5 offline updates, eval every 5e3",
@@ -302,7 +324,7 @@ class Cell:
     Attributes:
         stage: ``"collect"`` or ``"offline"``.
         env: Env alias.
-        collector: Collector of the dataset (``pps``, ``ddpg``, ``sac``).
+        collector: Collector of the dataset (one of :data:`ALL_COLLECTORS`).
         seed: Seed.
         learner: Offline learner (offline cells only).
     """
@@ -388,7 +410,7 @@ def is_finished(out: Path, cell: Cell) -> bool:
     path = collect_json_path(out, cell)
     if not path.is_file():
         return False
-    return cell.collector == "pps" or direct_curve_path(out, cell).is_file()
+    return cell.collector in PPS_SAMPLERS or direct_curve_path(out, cell).is_file()
 
 
 # --------------------------------------------------------------------------- estimates
@@ -427,7 +449,7 @@ def cell_seconds(preset: Preset, cell: Cell) -> float:
     if cell.stage == "offline":
         work = preset.offline_steps / OFFLINE_UPDATES_PER_S
         return CELL_SETUP_S + work + _n_evals(preset.offline_steps, preset.eval_every) * episode
-    if cell.collector == "pps":
+    if cell.collector in PPS_SAMPLERS:
         return CELL_SETUP_S + preset.collect_steps / PPS_STEPS_PER_S
     work = preset.collect_steps / SB3_STEPS_PER_S
     return CELL_SETUP_S + work + _n_evals(preset.collect_steps, preset.eval_every) * episode
@@ -445,7 +467,7 @@ def estimate(preset: Preset) -> Estimate:
         key = (
             "offline"
             if cell.stage == "offline"
-            else ("collect_pps" if cell.collector == "pps" else "collect_sb3")
+            else ("collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3")
         )
         cells[key] += 1
         secs[key] += cell_seconds(preset, cell)
@@ -546,12 +568,14 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if cell.collector == "pps":
+        if cell.collector in PPS_SAMPLERS:
             from pps_explore import PlannerExplorer, default_config, make_env
 
             env = make_env(cell.env)
+            sampler = PPS_SAMPLERS[cell.collector]
             try:
-                explorer = PlannerExplorer(env, default_config(env_id, seed=cell.seed))
+                config = default_config(env_id, seed=cell.seed, sampler=sampler)
+                explorer = PlannerExplorer(env, config)
                 dataset = explorer.collect(preset.collect_steps, dataset_id=ds_id, overwrite=True)
             finally:
                 env.close()
@@ -932,7 +956,8 @@ def _env_order(env: str) -> tuple[int, str]:
 
 
 def _collector_order(collector: str) -> tuple[int, str]:
-    return (COLLECTORS.index(collector) if collector in COLLECTORS else len(COLLECTORS), collector)
+    known = ALL_COLLECTORS
+    return (known.index(collector) if collector in known else len(known), collector)
 
 
 def _collect_records(out: Path) -> list[dict[str, Any]]:
@@ -979,9 +1004,12 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
             steps.add(int(r["steps"]))
     envs = sorted({env for env, _ in by_cell}, key=_env_order)
     n_steps = ", ".join(f"{s:,}" for s in sorted(steps)) or "?"
+    present = {c for _, c in by_cell}
+    extra = [c for c in ALL_COLLECTORS if c in present and c not in TABLE_COLUMNS]
     head = ["Environment"]
     for c in TABLE_COLUMNS:
         head += [COLLECTOR_TITLES[c], f"{COLLECTOR_TITLES[c]} (paper)"]
+    head += [COLLECTOR_TITLES[c] for c in extra]  # not in the paper: no paper column
     head.append("seeds")
     lines = [
         f"# State-space coverage (%), preset `{preset.name}`",
@@ -1008,15 +1036,23 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
                 row.append("-")
             paper = PAPER_TABLE1.get(env, {}).get(c)
             row.append("-" if paper is None else f"{paper[0]:.1f} (±{paper[1]:.1f})")
+        for c in extra:
+            values = by_cell.get((env, c))
+            if values:
+                med, iqr = _median_iqr(values)
+                row.append(f"{med:.1f} ({iqr:.1f})")
+                seeds.append(len(values))
+            else:
+                row.append("-")
         row.append("/".join(str(n) for n in seeds) if len(set(seeds)) > 1 else str(max(seeds)))
         lines.append("| " + " | ".join(row) + " |")
-    others = sorted({c for _, c in by_cell} - set(TABLE_COLUMNS))
+    others = sorted(present - set(TABLE_COLUMNS) - set(extra))
     if others:
         lines += ["", f"Other collectors (not in the table): {', '.join(others)}."]
     return "\n".join(lines) + "\n"
 
 
-_OFFLINE_CURVE = re.compile(r"^(?P<collector>[a-z0-9_]+)-s(?P<seed>\d+)--(?P<learner>.+)\.csv$")
+_OFFLINE_CURVE = re.compile(r"^(?P<collector>[a-z0-9_-]+?)-s(?P<seed>\d+)--(?P<learner>.+)\.csv$")
 
 
 def _curve_rows(path: Path, base: dict[str, Any]) -> list[dict[str, Any]]:
@@ -1082,7 +1118,7 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
     return rows
 
 
-FINAL_METHODS = ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)", "PPS")
+FINAL_METHODS = ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)", "PPS", "PPS-RA")
 
 
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
@@ -1256,9 +1292,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--collectors",
         nargs="+",
-        choices=("pps", "ddpg", "sac"),
+        choices=ALL_COLLECTORS,
         default=None,
-        help="collectors (default: the preset's), e.g. --collectors pps for PPS coverage alone",
+        help="collectors (default: the preset's), e.g. --collectors pps for PPS coverage "
+        "alone; pps-ra is PPS with the reward-adaptive target sampler (not in the presets)",
     )
     parser.add_argument("--stage", choices=STAGES, default="all")
     parser.add_argument(
@@ -1274,9 +1311,16 @@ def _canonical_env(name: str) -> str:
     by_key = {alias.lower(): alias for alias in ALIASES}
     by_key.update({env_id.lower(): alias for alias, env_id in ALIASES.items()})
     alias = by_key.get(name.lower())
-    if alias is None:
-        raise ValueError(f"unknown env {name!r}: use one of {', '.join(ENVS)}")
-    return alias
+    if alias is not None:
+        return alias
+    import gymnasium as gym
+
+    if name in gym.registry:  # e.g. InvertedPendulum-v5, through pps_explore's adapters
+        return name
+    raise ValueError(
+        f"unknown env {name!r}: use one of {', '.join(ENVS)} or a registered Gymnasium id "
+        "such as InvertedPendulum-v5"
+    )
 
 
 def _dedupe(items: Sequence[Any]) -> tuple[Any, ...]:

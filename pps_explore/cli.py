@@ -1,7 +1,7 @@
 """The ``pps-explore`` command: explore an env with AQR-RRT and write a Minari dataset.
 
 ``pps-explore --env Acrobot-cont --steps 1e5 [--seed S] [--dataset-id ID] [--horizon H]
-[--overwrite] [--resume] [--checkpoint-every SECONDS]``
+[--sampler {uniform,reward-adaptive}] [--overwrite] [--resume] [--checkpoint-every SECONDS]``
 
 SIGINT/SIGTERM save a checkpoint and exit (130/143); ``--resume`` continues it.
 """
@@ -18,6 +18,9 @@ from typing import Any, NoReturn
 
 MAX_STEPS = 10**9
 """Largest ``--steps`` accepted (a larger request is almost surely a typo)."""
+SAMPLER_CHOICES = ("uniform", "reward-adaptive")
+"""``--sampler`` values: :data:`pps_explore.planning.config.SAMPLERS` (a test keeps them
+equal; importing it here would import the planner before the signal handlers are set)."""
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -116,6 +119,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_int("horizon", 1000),
         default=None,
         help="MPC steps per tree extension (default: tuned per env)",
+    )
+    parser.add_argument(
+        "--sampler",
+        choices=SAMPLER_CHOICES,
+        default=None,
+        help="target sampler: uniform (the paper's, default) or reward-adaptive (half the "
+        "targets near the best-rewarded states found so far)",
     )
     parser.add_argument(
         "--overwrite", action="store_true", help="replace an existing dataset with the same id"
@@ -236,6 +246,8 @@ def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
         overrides = {"seed": args.seed}
         if args.horizon is not None:
             overrides["horizon"] = args.horizon
+        if args.sampler is not None:
+            overrides["sampler"] = args.sampler
         config = default_config(env_id, **overrides)
         env = _make_env(env_id)
         explorer = PlannerExplorer(env, config)

@@ -8,7 +8,12 @@ from pps_explore.planning.aqr import AQRMetric, aqr_cost_reference, aqr_features
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.linear import affine_continuize, affine_discretize
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
-from pps_explore.planning.samplers import Sampler, UniformSampler
+from pps_explore.planning.samplers import (
+    RewardAdaptiveSampler,
+    Sampler,
+    UniformSampler,
+    make_sampler,
+)
 from pps_explore.planning.steering import MPCSettings, MPCSteer
 from pps_explore.planning.tree import Tree
 
@@ -18,6 +23,7 @@ __all__ = [
     "Extension",
     "PlannerConfig",
     "PlannerStats",
+    "RewardAdaptiveSampler",
     "Sampler",
     "Tree",
     "UniformSampler",
@@ -28,4 +34,5 @@ __all__ = [
     "affine_discretize",
     "aqr_cost_reference",
     "aqr_features",
+    "make_sampler",
 ]

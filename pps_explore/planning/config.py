@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-SAMPLERS = ("uniform",)
+SAMPLERS = ("uniform", "reward-adaptive")
 """Target samplers :class:`PlannerConfig` accepts."""
 
 
@@ -35,7 +35,18 @@ class PlannerConfig:
         slack_weight: ``ρ``, cost per unit of soft-constraint violation (in units of
             the state range; only with ``"soft"``).
         sampler: Target sampler, one of :data:`SAMPLERS` (``"uniform"``: the paper's,
-            uniform over ``state_space``).
+            uniform over ``state_space``; ``"reward-adaptive"``: biased toward the
+            best-rewarded states found so far, see
+            :class:`~pps_explore.planning.samplers.RewardAdaptiveSampler`).
+        sampler_bias: Probability in ``[0, 1]`` that a reward-adaptive target is drawn
+            near an archived high-reward state rather than uniformly (``0.5``: half the
+            targets stay uniform, which keeps the RRT's space-filling growth, half
+            exploit what was found).
+        sampler_noise: Standard deviation of a reward-adaptive target around its
+            archived state, as a fraction of each state component's range (``0.05``:
+            local, a few extensions' reach, but not a point mass on a node).
+        sampler_archive: Number of best states the reward-adaptive sampler keeps
+            (``256``: room for several high-reward regions, cheap to rank).
         add_intermediate_nodes: Add every state of an extension to the tree, not only
             the last one (off in the paper).
         qp_eps: PIQP absolute and relative tolerance.
@@ -53,6 +64,9 @@ class PlannerConfig:
     state_constraints: str = "hard"
     slack_weight: float = 1e4
     sampler: str = "uniform"
+    sampler_bias: float = 0.5
+    sampler_noise: float = 0.05
+    sampler_archive: int = 256
     add_intermediate_nodes: bool = False
     qp_eps: float = 1e-6
     qp_max_iter: int = 100
@@ -92,6 +106,24 @@ class PlannerConfig:
             )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; known: {', '.join(SAMPLERS)}")
+        bias = self.sampler_bias
+        if not (isinstance(bias, int | float) and not isinstance(bias, bool) and 0 <= bias <= 1):
+            raise ValueError(f"sampler_bias must be a probability in [0, 1], got {bias!r}")
+        noise = self.sampler_noise
+        if not (
+            isinstance(noise, int | float)
+            and not isinstance(noise, bool)
+            and math.isfinite(noise)
+            and 0 < noise <= 1
+        ):
+            raise ValueError(
+                f"sampler_noise must be a fraction of the state range in (0, 1], got {noise!r}"
+            )
+        size = self.sampler_archive
+        if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= 100_000:
+            raise ValueError(
+                f"sampler_archive must be an integer in [1, 100000] states, got {size!r}"
+            )
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
 
@@ -100,10 +132,21 @@ class PlannerConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-Python dict (tuples as lists)."""
-        return {
+        """Plain-Python dict (tuples as lists).
+
+        With ``sampler="uniform"`` the ``sampler_*`` fields that keep their defaults are
+        left out: they do not act on a uniform run, and so its JSON (dataset metadata,
+        checkpoints) stays what it was before they existed. :meth:`from_dict` fills them
+        in again.
+        """
+        data = {
             k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()
         }
+        if self.sampler == "uniform":
+            for f in dataclasses.fields(self):
+                if f.name.startswith("sampler_") and data[f.name] == f.default:
+                    del data[f.name]
+        return data
 
     def to_json(self) -> str:
         """JSON text, as stored in the dataset metadata."""
@@ -135,6 +178,11 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     # linearisation is unstable over h dt): soft bounds are 10x faster and cover more
     "pps_explore/Acrobot-cont-v0": {"horizon": 20, "state_constraints": "soft"},
     "pps_explore/MountainCar-cont-v0": {"horizon": 20},
+    # Gymnasium MuJoCo envs through MujocoAdapter: horizons 5, 10, 20 x hard/soft at
+    # 2*10^4 steps, seed 0 (docs/environments.md): h = 5 covered most on both
+    # (InvertedPendulum 29.3 % vs 26.2 / 22.3; Reacher 84.7 % vs 66.0 at h = 10)
+    "InvertedPendulum-v5": {"horizon": 5},
+    "Reacher-v5": {"horizon": 5},
 }
 
 

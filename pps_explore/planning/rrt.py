@@ -175,7 +175,7 @@ class AQRRRT:
         self.aqr_r = config.aqr_r * np.eye(self.m)
         t_max = config.aqr_t_max if config.aqr_t_max is not None else 2 * config.horizon * self.dt
         self.aqr_step = t_max / config.aqr_num_horizons
-        self.sampler: Sampler = make_sampler(config.sampler, env.state_space)
+        self.sampler: Sampler = make_sampler(config, env.state_space, wrapped)
         self.rng = np.random.default_rng(config.seed)
         self.stats = PlannerStats()
         self.tree: Tree | None = None

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import minari
 import pytest
 
 from baselines import reproduce
@@ -285,3 +286,25 @@ def test_collectors_axis_runs_only_those_cells(tmp_path):
     assert not list(out.glob("curves/*/*.csv"))
     md = (out / "coverage.md").read_text()
     assert "| 1D Double Integrator | - |" in md  # DDPG column empty, PPS filled
+
+
+def test_reward_adaptive_pps_collector(tmp_path):
+    out = tmp_path / "out"
+    result = _run(out, "--collectors", "pps", "pps-ra", "--workers", "2")
+    assert result.returncode == 0, result.stderr
+    assert "warning" not in result.stderr  # the figures handle the extra collector
+    assert (out / "learning_curves.png").is_file() and (out / "coverage_heatmap.png").is_file()
+    rows, _ = _rows(out / "coverage.csv")
+    assert [r["collector"] for r in rows] == ["pps", "pps-ra"]
+    assert rows[1]["dataset_id"] == "repro-smoke/doubleintegrator/pps-ra-s0-v0"
+    assert rows[0]["coverage"] != rows[1]["coverage"]
+    config = json.loads(minari.load_dataset(rows[1]["dataset_id"]).storage.metadata["pps_config"])
+    assert config["sampler"] == "reward-adaptive"
+    md = (out / "coverage.md").read_text()
+    assert "| PPS | PPS (paper) | PPS-RA | seeds |" in md and "Other collectors" not in md
+    rets, _ = _rows(out / "returns.csv")
+    assert {(r["method"], r["dataset_collector"]) for r in rets} == {
+        ("PPS", "pps"),
+        ("PPS-RA", "pps-ra"),
+    }
+    assert "| env | PPS | PPS-RA |" in (out / "returns.md").read_text()
