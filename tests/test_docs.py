@@ -201,7 +201,9 @@ _PREBUILD = textwrap.dedent(
     from pps_explore import PAPER_ENV_IDS, PlannerExplorer, default_dataset_id
 
     warnings.simplefilter("ignore")
-    by_id = {default_dataset_id(env_id): env_id for env_id in PAPER_ENV_IDS}
+    # the cards' recipes: the paper envs and the MuJoCo envs of datasets/
+    env_ids = [*PAPER_ENV_IDS, "InvertedPendulum-v5", "Reacher-v5"]
+    by_id = {default_dataset_id(env_id): env_id for env_id in env_ids}
     steps = int(sys.argv[1])
     for dataset_id in sys.argv[2:]:
         if dataset_id not in by_id:
