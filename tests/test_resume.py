@@ -209,7 +209,15 @@ def _cli(root, *args, **kwargs):
     )
 
 
-def _interrupt_cli(root, args, signum, delay: float) -> subprocess.CompletedProcess:
+def _interrupt_cli(
+    root, args, signum, delay: float, *, after_checkpoint: str | None = None
+) -> subprocess.CompletedProcess:
+    """Run the CLI and signal it ``delay`` s after the start.
+
+    With ``after_checkpoint`` (a dataset id), the delay counts from the run's first
+    periodic checkpoint instead, so the signal lands while exploring however slowly the
+    machine starts the CLI.
+    """
     proc = subprocess.Popen(
         [EXE, *args, "--no-progress"],
         stdout=subprocess.PIPE,
@@ -217,15 +225,27 @@ def _interrupt_cli(root, args, signum, delay: float) -> subprocess.CompletedProc
         text=True,
         env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
     )
+    if after_checkpoint is not None:
+        ckpt = checkpoint_path(after_checkpoint)
+        deadline = time.monotonic() + 120
+        while not ckpt.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
     time.sleep(delay)
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=120)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
-def _cli_resume_trial(root, signum: int, delay: float, steps: int = 30_000) -> str:
+def _cli_resume_trial(
+    root, signum: int, delay: float, steps: int = 30_000, *, while_exploring: bool = False
+) -> str:
     args = ["--env", "DoubleIntegrator", "--steps", str(steps), "--dataset-id", "cli/res-v0"]
-    done = _interrupt_cli(root, args, signum, delay)
+    if while_exploring:  # a periodic checkpoint tells when exploring is under way
+        done = _interrupt_cli(
+            root, [*args, "--checkpoint-every", "0.2"], signum, delay, after_checkpoint="cli/res-v0"
+        )
+    else:
+        done = _interrupt_cli(root, args, signum, delay)
     ckpt = checkpoint_path("cli/res-v0")
     if done.returncode == 0:  # finished before the signal: nothing to resume
         return "finished"
@@ -278,7 +298,7 @@ def cli_reference(minari_root, _reference_root):
     "signum", [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.expensive)]
 )
 def test_cli_interrupt_then_resume_equals_uninterrupted(cli_reference, signum) -> None:
-    assert _cli_resume_trial(cli_reference, signum, delay=4.5) == "resumed"
+    assert _cli_resume_trial(cli_reference, signum, delay=0.5, while_exploring=True) == "resumed"
 
 
 @pytest.mark.expensive
