@@ -14,6 +14,7 @@ from pps_explore.cli import OneLineParser, parse_count
 
 __all__ = [
     "OneLineParser",
+    "add_eval_arguments",
     "emit",
     "fail",
     "non_negative_int",
@@ -36,6 +37,31 @@ def non_negative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
     return value
+
+
+def add_eval_arguments(
+    parser: argparse.ArgumentParser, *, every: int, episodes: int, unit: str
+) -> None:
+    """``--eval-every K`` and ``--eval-episodes N``, as the collectors and learners take them.
+
+    Args:
+        parser: The parser to extend.
+        every: Default of ``--eval-every``.
+        episodes: Default of ``--eval-episodes``.
+        unit: What ``K`` counts, e.g. ``"env steps"`` or ``"learning steps"``.
+    """
+    parser.add_argument(
+        "--eval-every",
+        type=positive_int,
+        default=every,
+        help=f"{unit} between evaluations (default {every})",
+    )
+    parser.add_argument(
+        "--eval-episodes",
+        type=positive_int,
+        default=episodes,
+        help=f"episodes per evaluation (default {episodes})",
+    )
 
 
 def fail(prog: str, message: str, code: int = 2) -> NoReturn:

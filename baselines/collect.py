@@ -72,7 +72,13 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
+from baselines.cli_common import (
+    OneLineParser,
+    add_eval_arguments,
+    fail,
+    non_negative_int,
+    positive_int,
+)
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from pps_explore import (
     Episode,
@@ -731,17 +737,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="replace an existing dataset and curve file",
     )
-    parser.add_argument(
-        "--eval-every",
-        type=positive_int,
-        default=DEFAULT_EVAL_EVERY,
-        help=f"evaluate every K env steps (default {DEFAULT_EVAL_EVERY})",
-    )
-    parser.add_argument(
-        "--eval-episodes",
-        type=positive_int,
-        default=DEFAULT_EVAL_EPISODES,
-        help=f"episodes per evaluation (default {DEFAULT_EVAL_EPISODES})",
+    add_eval_arguments(
+        parser, every=DEFAULT_EVAL_EVERY, episodes=DEFAULT_EVAL_EPISODES, unit="env steps"
     )
     parser.add_argument(
         "--curve",

@@ -57,7 +57,13 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
+from baselines.cli_common import (
+    OneLineParser,
+    add_eval_arguments,
+    fail,
+    non_negative_int,
+    positive_int,
+)
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 
@@ -802,17 +808,8 @@ def _parser() -> argparse.ArgumentParser:
         "--steps", type=positive_int, default=DEFAULT_STEPS, help="learning steps (default 2e5)"
     )
     parser.add_argument("--seed", type=non_negative_int, default=0)
-    parser.add_argument(
-        "--eval-every",
-        type=positive_int,
-        default=DEFAULT_EVAL_EVERY,
-        help=f"learning steps between evaluations (default {DEFAULT_EVAL_EVERY})",
-    )
-    parser.add_argument(
-        "--eval-episodes",
-        type=positive_int,
-        default=DEFAULT_EVAL_EPISODES,
-        help=f"episodes per evaluation (default {DEFAULT_EVAL_EPISODES})",
+    add_eval_arguments(
+        parser, every=DEFAULT_EVAL_EVERY, episodes=DEFAULT_EVAL_EPISODES, unit="learning steps"
     )
     parser.add_argument(
         "--out",
