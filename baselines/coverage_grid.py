@@ -117,7 +117,7 @@ def summary(path: Path) -> str:
         empty = statistics.median(int(r["empty_extensions"]) for r in rows)
         lines.append(
             f"| {env} | {h} | {sc} | {steps:,} | {len(rows)} | {statistics.median(cov):.1f} | "
-            f"{q[2] - q[0]:.1f} | {PAPER_PPS.get(env, float('nan'))} | {wall:.1f} | {empty:.0f} |"
+            f"{q[2] - q[0]:.1f} | {PAPER_PPS.get(env, '-')} | {wall:.1f} | {empty:.0f} |"
         )
     return "\n".join(lines)
 

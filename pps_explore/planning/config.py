@@ -179,8 +179,8 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     "pps_explore/Acrobot-cont-v0": {"horizon": 20, "state_constraints": "soft"},
     "pps_explore/MountainCar-cont-v0": {"horizon": 20},
     # Gymnasium MuJoCo envs through MujocoAdapter: horizons 5, 10, 20 x hard/soft at
-    # 2*10^4 steps, seed 0 (docs/environments.md): h = 5 covered most on both
-    # (InvertedPendulum 29.3 % vs 26.2 / 22.3; Reacher 84.7 % vs 66.0 at h = 10)
+    # 2*10^4 steps, seed 0 (baselines/results/horizon_sweep_mujoco.md): h = 5 covered
+    # most on both (InvertedPendulum 29.3 % vs 26.2 / 22.3; Reacher 84.7 % vs 66.0 at h = 10)
     "InvertedPendulum-v5": {"horizon": 5},
     "Reacher-v5": {"horizon": 5},
 }
