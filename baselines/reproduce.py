@@ -994,6 +994,15 @@ def _median_iqr(values: Sequence[float]) -> tuple[float, float]:
     return statistics.median(ordered), q3 - q1
 
 
+def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
+    """``median (IQR)`` of one table cell, or ``-``; counts its seeds into ``seeds``."""
+    if not values:
+        return "-"
+    med, iqr = _median_iqr(values)
+    seeds.append(len(values))
+    return f"{med:.1f} ({iqr:.1f})"
+
+
 def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """Table 1 of the paper from the collect records, with the paper's numbers beside."""
     by_cell: dict[tuple[str, str], list[float]] = {}
@@ -1027,23 +1036,11 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
         row = [ENV_TITLES.get(env, env)]
         seeds = []
         for c in TABLE_COLUMNS:
-            values = by_cell.get((env, c))
-            if values:
-                med, iqr = _median_iqr(values)
-                row.append(f"{med:.1f} ({iqr:.1f})")
-                seeds.append(len(values))
-            else:
-                row.append("-")
+            row.append(_coverage_cell(by_cell.get((env, c)), seeds))
             paper = PAPER_TABLE1.get(env, {}).get(c)
             row.append("-" if paper is None else f"{paper[0]:.1f} (±{paper[1]:.1f})")
         for c in extra:
-            values = by_cell.get((env, c))
-            if values:
-                med, iqr = _median_iqr(values)
-                row.append(f"{med:.1f} ({iqr:.1f})")
-                seeds.append(len(values))
-            else:
-                row.append("-")
+            row.append(_coverage_cell(by_cell.get((env, c)), seeds))
         row.append("/".join(str(n) for n in seeds) if len(set(seeds)) > 1 else str(max(seeds)))
         lines.append("| " + " | ".join(row) + " |")
     others = sorted(present - set(TABLE_COLUMNS) - set(extra))

@@ -31,6 +31,16 @@ def _episodes(dataset: Any) -> list[Any]:
     return episodes
 
 
+def _buffer_size(buffer_size: int | None, n: int) -> int:
+    """``buffer_size`` (default ``n``), checked to hold the dataset's ``n`` transitions."""
+    size = n if buffer_size is None else buffer_size
+    if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < n:
+        raise ValueError(
+            f"buffer_size must be an integer >= the dataset's {n} transitions, got {size!r}"
+        )
+    return int(size)
+
+
 def to_d4rl_dict(dataset: Any) -> dict[str, NDArray[Any]]:
     """A D4RL-style dict of aligned transition arrays.
 
@@ -186,11 +196,7 @@ def to_sb3_replay_buffer(
         ) from exc
     data = to_d4rl_dict(dataset)
     n = len(data["rewards"])
-    size = n if buffer_size is None else buffer_size
-    if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < n:
-        raise ValueError(
-            f"buffer_size must be an integer >= the dataset's {n} transitions, got {size!r}"
-        )
+    size = _buffer_size(buffer_size, n)
     obs_space, act_space = dataset.observation_space, dataset.action_space
     actions = data["actions"]
     if scale_actions and isinstance(act_space, spaces.Box):
@@ -275,11 +281,7 @@ def to_torchrl_replay_buffer(
     episodes = _episodes(dataset)
     data = _transitions(episodes)
     n = len(data["rewards"])
-    size = n if buffer_size is None else buffer_size
-    if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < n:
-        raise ValueError(
-            f"buffer_size must be an integer >= the dataset's {n} transitions, got {size!r}"
-        )
+    size = _buffer_size(buffer_size, n)
     ids = np.repeat([int(ep.id) for ep in episodes], [len(ep.actions) for ep in episodes])
     terminated, truncated = data["terminals"][:, None], data["timeouts"][:, None]
 

@@ -17,6 +17,33 @@ from scipy.linalg import expm
 __all__ = ["affine_continuize", "affine_discretize"]
 
 
+def _checked_model(
+    a_in: ArrayLike, b_in: ArrayLike, c_in: ArrayLike, dt: float, names: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Float64 ``(n, n)``, ``(n, m)``, ``(n,)`` arrays of an affine model, or ``ValueError``.
+
+    ``names`` are the three arrays' names in the messages (``"ABc"`` or ``"GHg"``).
+    """
+    a = np.asarray(a_in, dtype=np.float64)
+    b = np.asarray(b_in, dtype=np.float64)
+    c = np.asarray(c_in, dtype=np.float64).reshape(-1)
+    na, nb, nc = names
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"{na} must be square (n, n), got shape {a.shape}")
+    n = a.shape[0]
+    if b.ndim == 1 and b.shape[0] == n:
+        b = b[:, None]
+    if b.ndim != 2 or b.shape[0] != n:
+        raise ValueError(f"{nb} must have shape ({n}, m), got shape {b.shape}")
+    if c.shape != (n,):
+        raise ValueError(f"{nc} must have shape ({n},), got shape {c.shape}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite, got {dt}")
+    if not (np.isfinite(a).all() and np.isfinite(b).all() and np.isfinite(c).all()):
+        raise ValueError(f"{na}, {nb} and {nc} must be finite")
+    return a, b, c
+
+
 def affine_discretize(
     A: ArrayLike, B: ArrayLike, c: ArrayLike, dt: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -44,23 +71,8 @@ def affine_discretize(
         ValueError: If the shapes do not match, ``dt`` is not positive and
             finite, or an input is not finite.
     """
-    a = np.asarray(A, dtype=np.float64)
-    b = np.asarray(B, dtype=np.float64)
-    cc = np.asarray(c, dtype=np.float64)
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise ValueError(f"A must be square (n, n), got shape {a.shape}")
+    a, b, cc = _checked_model(A, B, c, dt, "ABc")
     n = a.shape[0]
-    if b.ndim == 1 and b.shape[0] == n:
-        b = b[:, None]
-    if b.ndim != 2 or b.shape[0] != n:
-        raise ValueError(f"B must have shape ({n}, m), got shape {b.shape}")
-    cc = cc.reshape(-1)
-    if cc.shape != (n,):
-        raise ValueError(f"c must have shape ({n},), got shape {cc.shape}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be positive and finite, got {dt}")
-    if not (np.isfinite(a).all() and np.isfinite(b).all() and np.isfinite(cc).all()):
-        raise ValueError("A, B and c must be finite")
     m = b.shape[1]
     gen = np.zeros((n + m + 1, n + m + 1))
     gen[:n, :n] = a
@@ -139,22 +151,8 @@ def affine_continuize(
     """
     from scipy.linalg import logm
 
-    gm = np.asarray(G, dtype=np.float64)
-    hm = np.asarray(H, dtype=np.float64)
-    gv = np.asarray(g, dtype=np.float64).reshape(-1)
-    if gm.ndim != 2 or gm.shape[0] != gm.shape[1]:
-        raise ValueError(f"G must be square (n, n), got shape {gm.shape}")
+    gm, hm, gv = _checked_model(G, H, g, dt, "GHg")
     n = gm.shape[0]
-    if hm.ndim == 1 and hm.shape[0] == n:
-        hm = hm[:, None]
-    if hm.ndim != 2 or hm.shape[0] != n:
-        raise ValueError(f"H must have shape ({n}, m), got shape {hm.shape}")
-    if gv.shape != (n,):
-        raise ValueError(f"g must have shape ({n},), got shape {gv.shape}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be positive and finite, got {dt}")
-    if not (np.isfinite(gm).all() and np.isfinite(hm).all() and np.isfinite(gv).all()):
-        raise ValueError("G, H and g must be finite")
     m = hm.shape[1]
     big = np.eye(n + m + 1)
     big[:n, :n] = gm
