@@ -472,8 +472,9 @@ def plot_coverage_heatmap(
                     ax.text(j, i, "n/a", ha="center", va="center", color="0.3", fontsize=9)
                     continue
                 if p == 0:
-                    med, q25, q75, _ = stats[env][c]
-                    label = f"{med:.1f}\n(IQR {q25:.1f}-{q75:.1f})"
+                    med, q25, q75, n = stats[env][c]
+                    spread = "1 seed" if n == 1 else f"IQR {q25:.1f}-{q75:.1f}"
+                    label = f"{med:.1f}\n({spread})"
                 elif iqr is not None and not math.isnan(_lookup(iqr, env, c)):
                     label = f"{value:.1f}\n(IQR ±{_lookup(iqr, env, c):.1f})"
                 else:

@@ -995,11 +995,16 @@ def _median_iqr(values: Sequence[float]) -> tuple[float, float]:
 
 
 def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
-    """``median (IQR)`` of one table cell, or ``-``; counts its seeds into ``seeds``."""
+    """``median (IQR)`` of one table cell, or ``-``; counts its seeds into ``seeds``.
+
+    A cell of one seed has no spread to show: it reads ``value (1 seed)``, not an IQR of 0.
+    """
     if not values:
         return "-"
     med, iqr = _median_iqr(values)
     seeds.append(len(values))
+    if len(values) == 1:
+        return f"{med:.1f} (1 seed)"
     return f"{med:.1f} ({iqr:.1f})"
 
 

@@ -308,3 +308,22 @@ def test_reward_adaptive_pps_collector(tmp_path):
         ("PPS-RA", "pps-ra"),
     }
     assert "| env | PPS | PPS-RA |" in (out / "returns.md").read_text()
+
+
+def test_coverage_table_cells_median_iqr_and_one_seed():
+    """Table 1 cells against numpy's percentiles; a one-seed cell shows no IQR of 0."""
+    import numpy as np
+
+    pps = [94.0, 94.6, 93.1, 95.2, 94.3]
+    records = [
+        {"env": "DoubleIntegrator", "collector": "pps", "coverage": v, "steps": 100_000}
+        for v in pps
+    ] + [{"env": "DoubleIntegrator", "collector": "sac", "coverage": 21.04, "steps": 100_000}]
+    md = reproduce.coverage_markdown(records, PRESETS["paper"])
+    q25, q50, q75 = np.percentile(pps, [25, 50, 75])
+    row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == "-"  # DDPG: no record
+    assert cells[3] == "21.0 (1 seed)"
+    assert cells[5] == f"{q50:.1f} ({q75 - q25:.1f})"
+    assert cells[-1] == "1/5"
