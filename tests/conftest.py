@@ -1,4 +1,8 @@
-"""Shared fixtures: every test writes Minari datasets into its own temporary root."""
+"""Shared fixtures: every test writes Minari datasets into its own temporary root.
+
+Modules that build learners directly opt into ``one_torch_thread`` with
+``pytestmark = pytest.mark.usefixtures("one_torch_thread")``.
+"""
 
 import pytest
 
@@ -9,3 +13,14 @@ def minari_root(tmp_path_factory, monkeypatch):
     root = tmp_path_factory.mktemp("minari")
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
     return root
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """Torch on one thread for the module, as ``train_offline`` runs its learners."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -1,25 +1,15 @@
 """The ``pps-explore`` command, run as a subprocess the way a user types it."""
 
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
+from tests.helpers import run_cli, run_python
 
 
 def _run(args, root, cwd=None):
-    return subprocess.run(
-        [EXE, *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd or root,
-        timeout=300,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-    )
+    """``pps-explore *args`` run in ``cwd`` (default: the Minari root)."""
+    return run_cli(args, root, cwd=cwd or root)
 
 
 def _datasets(root: Path) -> list[str]:
@@ -55,17 +45,11 @@ def test_small_run_writes_a_dataset_and_summary(minari_root, tmp_path) -> None:
     ):
         assert word in out.stdout
     assert _datasets(minari_root) == ["cli/di/run-v0"]
-    load = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            "import minari; d = minari.load_dataset('cli/di/run-v0'); "
-            "print(d.total_steps, d.storage.metadata['seed'])",
-        ],
-        capture_output=True,
-        text=True,
+    load = run_python(
+        "import minari; d = minari.load_dataset('cli/di/run-v0'); "
+        "print(d.total_steps, d.storage.metadata['seed'])",
+        minari_root,
         cwd=tmp_path,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
     )
     assert load.stdout.split() == ["300", "2"]
 

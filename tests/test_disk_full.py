@@ -6,7 +6,6 @@ it they are skipped, and the same code paths are still exercised with a patched
 """
 
 import errno
-import os
 import shutil
 import subprocess
 import uuid
@@ -17,7 +16,7 @@ import pytest
 from pps_explore import PlannerExplorer, make_env
 from pps_explore.data import dataset_exists
 from pps_explore.data import writer as writer_module
-from tests.test_cli import EXE
+from tests.helpers import run_cli
 
 Usage = namedtuple("Usage", "total used free")
 
@@ -42,12 +41,8 @@ def tiny_root(tmp_path, monkeypatch):
 
 
 def test_cli_refuses_before_exploring_when_the_dataset_cannot_fit(tiny_root) -> None:
-    out = subprocess.run(
-        [EXE, "--env", "DoubleIntegrator", "--steps", "1e5", "--no-progress"],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(tiny_root)},
-        timeout=120,
+    out = run_cli(
+        ["--env", "DoubleIntegrator", "--steps", "1e5", "--no-progress"], tiny_root, timeout=120
     )
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1, out.stderr

@@ -46,10 +46,10 @@ from pathlib import Path
 import pytest
 
 from tests import gen_api
+from tests.helpers import EXE, subprocess_env
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-EXE = shutil.which("pps-explore", path=str(BIN)) or "pps-explore"
 
 GENERATED = {"docs/api.md"}
 """Pages generated from the code: checked against the generator, not executed."""
@@ -127,14 +127,24 @@ def parse_blocks(path: Path, name: str | None = None) -> list[Block]:
     return blocks
 
 
+def written_pages() -> list[Path]:
+    """The pages written by hand: ``doc_files()`` less the ``GENERATED`` ones."""
+    return [path for path in doc_files() if rel(path) not in GENERATED]
+
+
+def prose_lines(path: Path) -> Iterator[tuple[int, str | None]]:
+    """A page's lines outside code fences, numbered from 1; ``(n, None)`` at each fence."""
+    in_fence = False
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        if _FENCE.match(line):
+            in_fence = not in_fence
+            yield number, None
+        elif not in_fence:
+            yield number, line
+
+
 def python_blocks() -> list[Block]:
-    return [
-        b
-        for path in doc_files()
-        if rel(path) not in GENERATED
-        for b in parse_blocks(path)
-        if b.lang in ("python", "py")
-    ]
+    return [b for path in written_pages() for b in parse_blocks(path) if b.lang in ("python", "py")]
 
 
 # --------------------------------------------------------------------- python blocks
@@ -214,7 +224,7 @@ _PREBUILD = textwrap.dedent(
 
 
 def _env(root: Path) -> dict[str, str]:
-    env = {**os.environ, "MINARI_DATASETS_PATH": str(root), "PYTHONUNBUFFERED": "1"}
+    env = subprocess_env(root, PYTHONUNBUFFERED="1")
     # One thread per interpreter for torch (OpenMP) and BLAS: pages run side by side,
     # and oversubscribed OpenMP threads make torch's small updates many times slower.
     env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -403,9 +413,7 @@ class Command:
 def pps_commands() -> list[Command]:
     """``pps-explore ...`` command lines in bash blocks and inline code spans."""
     commands: list[Command] = []
-    for path in doc_files():
-        if rel(path) in GENERATED:
-            continue
+    for path in written_pages():
         for block in parse_blocks(path):
             if block.lang not in ("bash", "sh", "shell", "console", ""):
                 continue
@@ -413,14 +421,8 @@ def pps_commands() -> list[Command]:
                 for match in _COMMAND.finditer(line):
                     args = tuple(shlex.split(match["args"], comments=True))
                     commands.append(Command(block.file, block.line + offset, args))
-        in_fence = False
-        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
-            if _FENCE.match(line):
-                in_fence = not in_fence
-                continue
-            if in_fence:
-                continue
-            for span in _INLINE.findall(line):
+        for number, line in prose_lines(path):
+            for span in _INLINE.findall(line or ""):
                 for match in _COMMAND.finditer(" " + span):
                     args = tuple(shlex.split(match["args"], comments=True))
                     commands.append(Command(rel(path), number, args))
@@ -435,18 +437,11 @@ def inline_flags() -> list[tuple[str, int, str]]:
     ``pytest``), so its flags are ``pps-explore``'s.
     """
     found: list[tuple[str, int, str]] = []
-    for path in doc_files():
-        if rel(path) in GENERATED:
-            continue
+    for path in written_pages():
         paragraph: list[tuple[int, str]] = []
-        in_fence = False
-        lines = path.read_text(encoding="utf-8").splitlines() + [""]
-        for number, line in enumerate(lines, start=1):
-            if _FENCE.match(line):
-                in_fence = not in_fence
+        for number, line in [*prose_lines(path), (0, "")]:  # a last blank ends the page
+            if line is None:  # a code fence ends a paragraph
                 paragraph = []
-                continue
-            if in_fence:
                 continue
             if line.strip():
                 paragraph.append((number, line))
@@ -527,12 +522,8 @@ _LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 def headings_slugs(path: Path) -> set[str]:
     """GitHub's anchors of a Markdown file's headings (``-1``, ``-2`` for repeats)."""
     slugs: set[str] = set()
-    in_fence = False
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if _FENCE.match(line):
-            in_fence = not in_fence
-            continue
-        match = None if in_fence else re.match(r"^#{1,6}\s+(.*?)\s*#*\s*$", line)
+    for _, line in prose_lines(path):
+        match = re.match(r"^#{1,6}\s+(.*?)\s*#*\s*$", line or "")
         if match:
             base = gen_api.slug(match[1])
             slug, n = base, 0
@@ -546,14 +537,8 @@ def headings_slugs(path: Path) -> set[str]:
 def test_relative_links_and_anchors_resolve() -> None:
     broken = []
     for path in doc_files():
-        in_fence = False
-        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
-            if _FENCE.match(line):
-                in_fence = not in_fence
-                continue
-            if in_fence:
-                continue
-            for target in _LINK.findall(re.sub(r"`[^`]*`", "", line)):
+        for number, line in prose_lines(path):
+            for target in _LINK.findall(re.sub(r"`[^`]*`", "", line or "")):
                 if re.match(r"^[a-z]+:", target):
                     continue  # http(s), mailto: not checked here
                 file, _, anchor = target.partition("#")

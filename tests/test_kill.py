@@ -1,6 +1,5 @@
 """``kill -9`` at random moments of ``pps-explore`` leaves no dataset or a complete one."""
 
-import os
 import signal
 import subprocess
 import time
@@ -11,14 +10,14 @@ import pytest
 
 from pps_explore.data import dataset_exists, validate_dataset
 from pps_explore.data.writer import STAGING_PREFIX
-from tests.test_cli import EXE
+from tests.helpers import EXE, popen
 
 STEPS = 3000
 DATASET_ID = "kill/di/run-v0"
 
 
 def _start(root, dataset_id: str = DATASET_ID):
-    return subprocess.Popen(
+    return popen(
         [
             EXE,
             "--env",
@@ -30,9 +29,9 @@ def _start(root, dataset_id: str = DATASET_ID):
             "--overwrite",
             "--no-progress",
         ],
+        root,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
     )
 
 

@@ -12,7 +12,6 @@ import subprocess
 import time
 
 import gymnasium as gym
-import minari
 import numpy as np
 import pytest
 
@@ -24,48 +23,9 @@ from pps_explore.checkpoint import (
     save_checkpoint,
 )
 from pps_explore.data import dataset_exists
-from tests.test_cli import EXE
+from tests.helpers import EXE, assert_same_dataset, interrupt_after, popen, run
 
 ENVS = ["DoubleIntegrator", "PlanarArm", "Acrobot-cont", "MountainCar-cont"]
-EPISODE_META = ("parent_node", "node", "target", "aqr_cost", "aqr_horizon", "status")
-
-
-def assert_same_dataset(id_a: str, id_b: str) -> int:
-    """Assert two datasets are equal array for array; return the episodes compared."""
-    a, b = minari.load_dataset(id_a), minari.load_dataset(id_b)
-    assert a.total_steps == b.total_steps and a.total_episodes == b.total_episodes
-    for key in ("coverage", "tree_nodes", "planner_stats", "pps_config", "seed"):
-        assert a.storage.metadata[key] == b.storage.metadata[key], key
-    n = 0
-    for ea, eb in zip(a.iterate_episodes(), b.iterate_episodes(), strict=True):
-        for name in ("observations", "actions", "rewards", "terminations", "truncations"):
-            np.testing.assert_array_equal(getattr(ea, name), getattr(eb, name), err_msg=name)
-        np.testing.assert_array_equal(ea.infos["state"], eb.infos["state"])
-        n += 1
-    with _h5(a) as fa, _h5(b) as fb:
-        for i in (0, n // 2, n - 1):
-            for key in EPISODE_META:
-                va, vb = fa[f"episode_{i}"].attrs[key], fb[f"episode_{i}"].attrs[key]
-                np.testing.assert_array_equal(va, vb, err_msg=f"episode {i} {key}")
-    return n
-
-
-def _h5(dataset):
-    import h5py
-
-    return h5py.File(os.path.join(dataset.storage.data_path, "main_data.hdf5"), "r")
-
-
-def _interrupt_after(n_extensions: int, signum: int):
-    """A progress callback that sends ``signum`` to this process at extension ``n``."""
-    seen = [0]
-
-    def progress(ext) -> None:
-        seen[0] += 1
-        if seen[0] == n_extensions:
-            os.kill(os.getpid(), signum)
-
-    return progress
 
 
 @pytest.mark.parametrize("env_name", ENVS)
@@ -81,7 +41,7 @@ def test_interrupt_and_resume_equals_uninterrupted(env_name: str) -> None:
                 "res/run-v0",
                 checkpoint=ckpt,
                 resume=ckpt.exists(),
-                progress=_interrupt_after(n_ext, signum),
+                progress=interrupt_after(n_ext, signum),
             )
         assert info.value.signal_number == signum
         assert info.value.exit_code == 128 + signum
@@ -111,12 +71,12 @@ def test_signal_at_the_last_extension_resumes_to_the_write() -> None:
 
 
 def test_cli_second_signal_exits_at_once(minari_root) -> None:
-    proc = subprocess.Popen(
+    proc = popen(
         [EXE, "--env", "DoubleIntegrator", "--steps", "1e6", "--no-progress"],
+        minari_root,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
     )
     time.sleep(4)
     proc.send_signal(signal.SIGTERM)
@@ -150,7 +110,7 @@ def test_resume_refuses_other_config_env_and_fewer_steps() -> None:
     ckpt = checkpoint_path("res/cfg-v0")
     with pytest.raises(ExplorationInterrupted):
         PlannerExplorer(make_env("DoubleIntegrator")).collect(
-            500, "res/cfg-v0", checkpoint=ckpt, progress=_interrupt_after(20, signal.SIGINT)
+            500, "res/cfg-v0", checkpoint=ckpt, progress=interrupt_after(20, signal.SIGINT)
         )
     from pps_explore import default_config
 
@@ -200,13 +160,7 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path) -> None:
 
 
 def _cli(root, *args, **kwargs):
-    return subprocess.run(
-        [EXE, *args, "--no-progress"],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-        **kwargs,
-    )
+    return run([EXE, *args, "--no-progress"], root, **kwargs)
 
 
 def _interrupt_cli(
@@ -218,12 +172,12 @@ def _interrupt_cli(
     periodic checkpoint instead, so the signal lands while exploring however slowly the
     machine starts the CLI.
     """
-    proc = subprocess.Popen(
+    proc = popen(
         [EXE, *args, "--no-progress"],
+        root,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
     )
     if after_checkpoint is not None:
         ckpt = checkpoint_path(after_checkpoint)
@@ -316,11 +270,11 @@ def test_cli_interrupt_resume_many_trials(cli_reference) -> None:
 
 def test_cli_periodic_checkpoint_survives_kill_9(cli_reference) -> None:
     args = ["--env", "DoubleIntegrator", "--steps", "30000", "--dataset-id", "cli/res-v0"]
-    proc = subprocess.Popen(
+    proc = popen(
         [EXE, *args, "--no-progress", "--checkpoint-every", "0.5"],
+        cli_reference,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(cli_reference)},
     )
     ckpt = checkpoint_path("cli/res-v0")
     deadline = time.monotonic() + 60
@@ -351,7 +305,7 @@ def test_cli_resume_bad_inputs(minari_root) -> None:
     ckpt = checkpoint_path("cli/bad-v0")
     with pytest.raises(ExplorationInterrupted):
         PlannerExplorer(gym.make("pps_explore/DoubleIntegrator-v0")).collect(
-            500, "cli/bad-v0", checkpoint=ckpt, progress=_interrupt_after(5, signal.SIGINT)
+            500, "cli/bad-v0", checkpoint=ckpt, progress=interrupt_after(5, signal.SIGINT)
         )
     for args, message in (
         (base[:-2] + ["--dataset-id", "cli/bad-v0", "--seed", "4", "--resume"], "seed=0 (now 4)"),

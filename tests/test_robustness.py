@@ -1,14 +1,10 @@
 """Determinism across processes, and NaN/inf from the env or linearize (dropped, counted)."""
 
-import os
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 
 from pps_explore import PlannerExplorer, default_config
-from tests.test_cli import EXE
+from tests.helpers import run_cli, run_python
 
 HASH = """
 import hashlib, minari, numpy as np
@@ -22,36 +18,17 @@ print(h.hexdigest())
 
 
 def test_same_seed_same_dataset_across_processes(minari_root, tmp_path) -> None:
-    env = {**os.environ, "MINARI_DATASETS_PATH": str(minari_root)}
     digests = []
     for i, seed in enumerate([5, 5, 6]):
         dataset_id = f"det/acrobot/run{i}-v0"
-        subprocess.run(
-            [
-                EXE,
-                "--env",
-                "Acrobot-cont",
-                "--steps",
-                "600",
-                "--seed",
-                str(seed),
-                "--dataset-id",
-                dataset_id,
-                "--no-progress",
-            ],
+        args = ["--env", "Acrobot-cont", "--steps", "600", "--seed", str(seed)]
+        run_cli(
+            [*args, "--dataset-id", dataset_id, "--no-progress"],
+            minari_root,
             check=True,
-            env=env,
-            capture_output=True,
             cwd=tmp_path,
         )
-        out = subprocess.run(
-            [sys.executable, "-c", HASH.format(id=dataset_id)],
-            check=True,
-            env=env,
-            capture_output=True,
-            text=True,
-            cwd=tmp_path,
-        )
+        out = run_python(HASH.format(id=dataset_id), minari_root, check=True, cwd=tmp_path)
         digests.append(out.stdout.strip())
     assert digests[0] == digests[1] != digests[2]
 

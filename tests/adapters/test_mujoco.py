@@ -4,11 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -19,9 +14,9 @@ mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra is not install
 from pps_explore import MujocoAdapter, PlannerExplorer, as_linearizable  # noqa: E402
 from pps_explore.adapters import MujocoStateSpec  # noqa: E402
 from pps_explore.planning import affine_discretize  # noqa: E402
+from tests.helpers import run_cli, run_python  # noqa: E402
 
 ENVS = ["InvertedPendulum-v5", "Reacher-v5"]
-EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
 
 
 def _adapter(env_id: str, seed: int = 0) -> tuple[gym.Env, MujocoAdapter]:
@@ -165,22 +160,9 @@ def test_explorer_dataset_replays_in_a_fresh_process(env_id: str, minari_root) -
         "env = ds.recover_environment()\n"
         "print(json.dumps([env.spec.id, ds.total_steps]))\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
-        timeout=300,
-        check=True,
-    )
+    out = run_python(code, minari_root, check=True)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == [env_id, 600]
-    check = subprocess.run(
-        [EXE, "validate", dataset_id],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
-        timeout=300,
-    )
+    check = run_cli(["validate", dataset_id], minari_root)
     assert check.returncode == 0, check.stdout + check.stderr
 
 
@@ -205,13 +187,7 @@ def test_replay_is_exact_with_a_joint_limit_active() -> None:
 
 
 def test_cli_explores_a_mujoco_env_as_a_user_types_it(minari_root) -> None:
-    out = subprocess.run(
-        [EXE, "--env", "InvertedPendulum-v5", "--steps", "500", "--no-progress"],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
-        timeout=300,
-    )
+    out = run_cli(["--env", "InvertedPendulum-v5", "--steps", "500", "--no-progress"], minari_root)
     assert out.returncode == 0, out.stderr
     assert "pps/invertedpendulum/aqr-rrt-v0" in out.stdout
     assert "coverage" in out.stdout
@@ -224,13 +200,7 @@ def test_cli_without_mujoco_says_what_to_install(minari_root) -> None:
         "from pps_explore.cli import main\n"
         "main(['--env', 'Reacher-v5', '--steps', '100'])\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(minari_root)},
-        timeout=300,
-    )
+    out = run_python(code, minari_root)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1, out.stderr

@@ -2,8 +2,6 @@
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -14,8 +12,8 @@ import pytest
 from baselines import collect as collect_module
 from baselines.collect import EpisodeRecorder, collect, default_curve_path
 from baselines.curves import read_curve, sidecar_path
+from tests.helpers import REPO, run_module
 
-REPO = Path(__file__).resolve().parents[2]
 WALK_ID = "test_collect/Walk-v0"
 TINY = {"policy_kwargs": {"net_arch": [16, 16]}, "algo_kwargs": {"learning_starts": 50}}
 SAC_STEPS = 450  # DoubleIntegrator episodes are 200 steps: 200 + 200 + 50 (cut)
@@ -295,14 +293,7 @@ def test_failed_training_writes_nothing(minari_root, tmp_path, monkeypatch) -> N
 
 
 def _cli(args, root):
-    return subprocess.run(
-        [sys.executable, "-m", "baselines.collect", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-    )
+    return run_module("baselines.collect", args, root)
 
 
 def test_cli_small_run(minari_root, tmp_path) -> None:

@@ -4,11 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
-import gymnasium as gym
 import minari
 import numpy as np
 import pytest
@@ -24,24 +20,15 @@ from baselines.offline import (
     reward_normalization,
     train_offline,
 )
-from pps_explore import Episode, PlannerExplorer, make_env, to_d4rl_dict, write_dataset
+from pps_explore import PlannerExplorer, make_env, to_d4rl_dict
+from tests.helpers import REPO, run_module, write_pendulum_dataset
 
-REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 DI_ID = "test/double-integrator/aqr-rrt-v0"
 EPISODE_STEPS = 200  # DoubleIntegrator never terminates; TimeLimit 200
 TINY = {"hidden": (16, 16), "eval_every": 50, "eval_episodes": 2}
 TINY_STEPS = 120  # not a multiple of eval_every: the last evaluation is at 120
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Tests that build learners directly run torch on one thread, as ``train_offline`` does."""
-    import torch
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")
@@ -77,40 +64,13 @@ def tiny_runs(di_root, tmp_path_factory):
 
 
 def _synthetic(dataset_id: str, *, constant_reward: float | None = None):
-    """A Pendulum-v1 dataset (actions in [-2, 2]) whose episodes end in both ways.
-
-    Episodes 0 and 2 terminate; the others are truncated.
-    """
-    env = gym.make("Pendulum-v1")
-    rng = np.random.default_rng(3)
-    episodes = []
-    for i, length in enumerate((7, 5, 9, 4, 6)):
-        obs = rng.uniform(-1, 1, (length + 1, 3)).astype(np.float32)
-        rewards = (
-            np.full(length, constant_reward)
-            if constant_reward is not None
-            else rng.normal(size=length)
-        )
-        terminations = np.zeros(length, dtype=bool)
-        truncations = np.zeros(length, dtype=bool)
-        (terminations if i in (0, 2) else truncations)[-1] = True
-        episodes.append(
-            Episode(
-                observations=obs,
-                actions=rng.uniform(-2, 2, (length, 1)).astype(np.float32),
-                rewards=rewards,
-                terminations=terminations,
-                truncations=truncations,
-            )
-        )
-    return write_dataset(
+    """A Pendulum-v1 dataset (actions in [-2, 2]); episodes 0 and 2 terminate, 3 truncate."""
+    return write_pendulum_dataset(
         dataset_id,
-        episodes,
-        env=env,
-        algorithm_name="synthetic",
-        author="tests",
-        author_email="tests@example.com",
-        code_permalink="https://example.com",
+        (7, 5, 9, 4, 6),
+        (0, 2),
+        seed=3,
+        constant_reward=constant_reward,
         description="synthetic episodes for the offline learners' buffer tests",
     )
 
@@ -228,7 +188,9 @@ def test_sb3_buffer_holds_the_dataset(minari_root) -> None:
     ends = np.cumsum([len(ep.actions) for ep in episodes]) - 1
     for ep, end in zip(episodes, ends, strict=True):  # next_obs at each episode's last step
         np.testing.assert_array_equal(rb.next_observations[end, 0], ep.observations[-1])
-    np.testing.assert_allclose(rb.actions[:, 0], actions / 2.0, rtol=1e-6)  # Box(-2, 2) -> [-1, 1]
+    # Box(-2, 2) -> [-1, 1]; SB3's float32 scaling is exact to 1.2e-7 absolute (the
+    # converter's documented bound), not relative: near 0 it cancels
+    np.testing.assert_allclose(rb.actions[:, 0], actions / 2.0, rtol=0, atol=1.2e-7)
     assert np.abs(rb.actions).max() <= 1.0
     truncations = np.concatenate([ep.truncations for ep in episodes])
     np.testing.assert_array_equal(rb.dones[:, 0], terminations | truncations)  # episode ends
@@ -322,14 +284,7 @@ def test_api_rejects_bad_arguments(di) -> None:
 
 
 def _cli(args, root):
-    return subprocess.run(
-        [sys.executable, "-m", "baselines.offline", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-    )
+    return run_module("baselines.offline", args, root)
 
 
 def _logs() -> set[str]:

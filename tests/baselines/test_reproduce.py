@@ -6,7 +6,6 @@ import csv
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import minari
@@ -23,21 +22,17 @@ from baselines.reproduce import (
     main,
     run_cells,
 )
+from tests.helpers import run_module
 
-REPO = Path(__file__).resolve().parents[2]
 SMOKE = PRESETS["smoke"]
 OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv", "returns.md")
 
 
-def _run(out: Path, *extra: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "baselines.reproduce", "--preset", "smoke", "--out-dir", str(out)]
-    return subprocess.run(
-        [*cmd, *extra],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=240,
-        env={**os.environ, **(env or {})},
+def _run(out: Path, *extra: str, root: Path | None = None) -> subprocess.CompletedProcess:
+    """The smoke preset into ``out``, datasets under ``root`` (default: the test's root)."""
+    args = ["--preset", "smoke", "--out-dir", str(out), *extra]
+    return run_module(
+        "baselines.reproduce", args, root or os.environ["MINARI_DATASETS_PATH"], timeout=240
     )
 
 
@@ -146,8 +141,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     pps_curve = out / "curves/DoubleIntegrator/pps-s0--d3rlpy-sac.csv"
     old_pps = pps_curve.read_bytes()
     pps_curve.unlink()
-    fresh = {"MINARI_DATASETS_PATH": str(tmp_path / "fresh-minari")}
-    fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", env=fresh)
+    fresh = tmp_path / "fresh-minari"
+    fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", root=fresh)
     assert fourth.returncode == 0, fourth.stderr
     assert "1 datasets are not in the local Minari root" in fourth.stdout
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout

@@ -23,41 +23,17 @@ import numpy as np
 import pytest
 import torch
 
-from pps_explore import Episode, PlannerExplorer, make_env, to_d4rl_dict, write_dataset
+from pps_explore import PlannerExplorer, make_env, to_d4rl_dict
 from pps_explore.data.converters import to_sb3_replay_buffer
+from tests.helpers import write_pendulum_dataset
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 PPS_ID = "test/doubleintegrator/loaders-v0"
 MIXED_ID = "test/pendulum/loaders-v0"
 PPS_STEPS = 500
 MIXED_LENGTHS = (7, 5, 9, 4, 6, 3)
 MIXED_TERMINATED = (0, 2, 5)  # the other episodes are truncated
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-def _mixed_episodes() -> list[Episode]:
-    rng = np.random.default_rng(7)
-    episodes = []
-    for i, length in enumerate(MIXED_LENGTHS):
-        terminations = np.zeros(length, dtype=bool)
-        truncations = np.zeros(length, dtype=bool)
-        (terminations if i in MIXED_TERMINATED else truncations)[-1] = True
-        episodes.append(
-            Episode(
-                observations=rng.uniform(-1, 1, (length + 1, 3)).astype(np.float32),
-                actions=rng.uniform(-2, 2, (length, 1)).astype(np.float32),
-                rewards=rng.normal(size=length),
-                terminations=terminations,
-                truncations=truncations,
-            )
-        )
-    return episodes
 
 
 @pytest.fixture(scope="module")
@@ -67,16 +43,7 @@ def loaders_root(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MINARI_DATASETS_PATH", str(root))
         PlannerExplorer(make_env("DoubleIntegrator")).collect(PPS_STEPS, dataset_id=PPS_ID)
-        write_dataset(
-            MIXED_ID,
-            _mixed_episodes(),
-            env=gym.make("Pendulum-v1"),
-            algorithm_name="synthetic",
-            author="tests",
-            author_email="tests@example.com",
-            code_permalink="https://example.com",
-            description="synthetic episodes that terminate and are truncated",
-        )
+        write_pendulum_dataset(MIXED_ID, MIXED_LENGTHS, MIXED_TERMINATED, seed=7)
     return root
 
 

@@ -2,9 +2,6 @@
 
 import hashlib
 import json
-import os
-import subprocess
-import sys
 import textwrap
 
 import gymnasium as gym
@@ -16,6 +13,7 @@ from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
 from pps_explore.explorer import PlannerExplorer
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
+from tests.helpers import run_python
 
 ENV_ID = "pps_explore/MountainCar-cont-v0"
 DATASET_ID = "test/mountaincar/aqr-rrt-v0"
@@ -109,14 +107,7 @@ def test_loads_in_a_fresh_process_elsewhere(collected, root, tmp_path) -> None:
         print(json.dumps([ds.total_steps, ds.total_episodes, env.spec.id, obs.tolist()]))
         """
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        check=True,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-    )
+    out = run_python(code, root, cwd=tmp_path, check=True)
     steps, episodes, env_id, obs = json.loads(out.stdout.strip().splitlines()[-1])
     assert (steps, episodes, env_id) == (STEPS, collected[2].total_episodes, ENV_ID)
     assert obs == pytest.approx([-np.pi / 6, 0.0])

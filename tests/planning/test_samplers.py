@@ -1,7 +1,6 @@
 """Target samplers: uniform, and the reward-adaptive one (fallback, bias, state, resume)."""
 
 import json
-import os
 import signal
 import subprocess
 
@@ -20,8 +19,7 @@ from pps_explore.planning.samplers import (
     UniformSampler,
     make_sampler,
 )
-from tests.test_cli import EXE
-from tests.test_resume import _interrupt_after, assert_same_dataset
+from tests.helpers import assert_same_dataset, interrupt_after, run_cli
 
 BOX = spaces.Box(np.array([-1.0, 0.0, -5.0]), np.array([1.0, 2.0, 5.0]), dtype=np.float64)
 DI = "pps_explore/DoubleIntegrator-v0"
@@ -165,7 +163,7 @@ def test_reward_adaptive_run_interrupted_and_resumed_equals_uninterrupted() -> N
     ckpt = checkpoint_path("res/ra-v0")
     with pytest.raises(ExplorationInterrupted):
         PlannerExplorer(make_env("DoubleIntegrator"), config).collect(
-            steps, "res/ra-v0", checkpoint=ckpt, progress=_interrupt_after(60, signal.SIGINT)
+            steps, "res/ra-v0", checkpoint=ckpt, progress=interrupt_after(60, signal.SIGINT)
         )
     PlannerExplorer(make_env("DoubleIntegrator"), config).collect(
         steps, "res/ra-v0", checkpoint=ckpt, resume=True
@@ -227,13 +225,7 @@ def test_make_sampler_and_constructor_checks() -> None:
 
 
 def _cli(args: list[str], root) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [EXE, *args, "--no-progress"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
-    )
+    return run_cli([*args, "--no-progress"], root)
 
 
 def test_cli_sampler_option_and_resume_with_another_sampler_refused(minari_root) -> None:
@@ -249,7 +241,7 @@ def test_cli_sampler_option_and_resume_with_another_sampler_refused(minari_root)
     ckpt = checkpoint_path("cli/ra-v0")  # a uniform run, interrupted
     with pytest.raises(ExplorationInterrupted):
         PlannerExplorer(make_env("DoubleIntegrator")).collect(
-            500, "cli/ra-v0", checkpoint=ckpt, progress=_interrupt_after(10, signal.SIGINT)
+            500, "cli/ra-v0", checkpoint=ckpt, progress=interrupt_after(10, signal.SIGINT)
         )
     args = ["--env", "DoubleIntegrator", "--steps", "500", "--dataset-id", "cli/ra-v0"]
     refused = _cli([*args, "--resume", "--sampler", "reward-adaptive"], minari_root)
