@@ -330,6 +330,7 @@ def _build_model(
     seed: int,
     policy_kwargs: Mapping[str, Any] | None,
     algo_kwargs: Mapping[str, Any],
+    noise_sigma: float = DDPG_NOISE_SIGMA,
 ) -> Any:
     from stable_baselines3 import DDPG, SAC
     from stable_baselines3.common.noise import NormalActionNoise
@@ -339,7 +340,11 @@ def _build_model(
         kwargs["policy_kwargs"] = dict(policy_kwargs)
     if algo == "ddpg":
         n = int(np.prod(env.action_space.shape))
-        noise = NormalActionNoise(mean=np.zeros(n), sigma=np.full(n, DDPG_NOISE_SIGMA))
+        noise = (
+            NormalActionNoise(mean=np.zeros(n), sigma=np.full(n, noise_sigma))
+            if noise_sigma > 0
+            else None  # as Stable Baselines (v2) and SB3 by default: the policy alone
+        )
         return DDPG("MlpPolicy", env, action_noise=noise, seed=seed, device="cpu", **kwargs)
     return SAC("MlpPolicy", env, seed=seed, device="cpu", **kwargs)
 
@@ -416,6 +421,7 @@ class _Plan:
     curve_path: Path
     policy_kwargs: dict[str, Any] | None
     algo_kwargs: dict[str, Any]
+    noise_sigma: float = DDPG_NOISE_SIGMA
 
 
 def _plan(
@@ -432,6 +438,7 @@ def _plan(
     curve_path: str | os.PathLike[str] | None,
     policy_kwargs: Mapping[str, Any] | None,
     algo_kwargs: Mapping[str, Any] | None,
+    noise_sigma: float | None = None,
 ) -> _Plan:
     """Check the arguments of :func:`collect` (see there for the exceptions)."""
     if algo not in ALGORITHMS:
@@ -442,6 +449,14 @@ def _plan(
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     seed = int(seed)
+    if noise_sigma is not None and algo != "ddpg":
+        raise ValueError(
+            f"noise_sigma is DDPG's exploration noise; {algo.upper()} explores with its "
+            "stochastic policy and takes none"
+        )
+    sigma = DDPG_NOISE_SIGMA if noise_sigma is None else noise_sigma
+    if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not 0 <= sigma < math.inf:
+        raise ValueError(f"noise_sigma must be a finite number >= 0, got {noise_sigma!r}")
     extra = dict(algo_kwargs or {})
     reserved = sorted(RESERVED_KWARGS.intersection(extra))
     if reserved:
@@ -483,6 +498,7 @@ def _plan(
         curve_path=curve,
         policy_kwargs=pkw,
         algo_kwargs=extra,
+        noise_sigma=float(sigma),
     )
 
 
@@ -516,6 +532,7 @@ def collect(
     curve_path: str | os.PathLike[str] | None = None,
     policy_kwargs: Mapping[str, Any] | None = None,
     algo_kwargs: Mapping[str, Any] | None = None,
+    noise_sigma: float | None = None,
     progress: bool = False,
     keep_model: bool = False,
     torch_threads: int | None = 1,
@@ -540,6 +557,10 @@ def collect(
         policy_kwargs: SB3 ``policy_kwargs``, e.g. ``{"net_arch": [16, 16]}``.
         algo_kwargs: Further keyword arguments of the SB3 constructor (JSON values,
             e.g. ``{"learning_starts": 50}``); recorded in the metadata.
+        noise_sigma: DDPG only: the standard deviation of its Gaussian action noise,
+            in SB3's ``[-1, 1]`` action units; ``None`` is :data:`DDPG_NOISE_SIGMA`,
+            ``0`` no added noise (the default of SB3 and of Stable Baselines v2, where
+            the drifting deterministic policy alone explores).
         progress: Show a tqdm bar over env steps (on stderr).
         keep_model: Return the trained model in :attr:`CollectResult.model`.
         torch_threads: torch intra-op threads while training (restored afterwards);
@@ -550,8 +571,9 @@ def collect(
 
     Raises:
         ValueError: For an unknown algorithm or env, a bad count or seed, an invalid
-            dataset id, or ``algo_kwargs`` that :func:`collect` sets itself or that are
-            not JSON values.
+            dataset id, ``algo_kwargs`` that :func:`collect` sets itself or that are
+            not JSON values, or a ``noise_sigma`` that is negative, not finite or given
+            to SAC.
         FileExistsError: If the dataset or the curve file exists and ``overwrite`` is
             false.
         TypeError: If the env's action or observation space is not a Box.
@@ -570,6 +592,7 @@ def collect(
         curve_path=curve_path,
         policy_kwargs=policy_kwargs,
         algo_kwargs=algo_kwargs,
+        noise_sigma=noise_sigma,
     )
     return _run(
         plan, started, progress=progress, keep_model=keep_model, torch_threads=torch_threads
@@ -596,7 +619,9 @@ def _run(
         torch.set_num_threads(torch_threads)
     bar = None
     try:
-        model = _build_model(plan.algo, recorder, plan.seed, plan.policy_kwargs, plan.algo_kwargs)
+        model = _build_model(
+            plan.algo, recorder, plan.seed, plan.policy_kwargs, plan.algo_kwargs, plan.noise_sigma
+        )
         if progress:
             from tqdm import tqdm
 
@@ -746,6 +771,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="learning-curve CSV (default baselines/results/curves/<env>/"
         "<algo>-direct-seed<S>.csv)",
     )
+    parser.add_argument(
+        "--noise-sigma",
+        type=float,
+        default=None,
+        metavar="SIGMA",
+        help=f"DDPG only: Gaussian action noise in [-1, 1] action units (default "
+        f"{DDPG_NOISE_SIGMA}; 0: none, as SB3's and Stable Baselines v2's default)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -775,6 +808,7 @@ def main(argv: list[str] | None = None) -> None:
                 curve_path=args.curve,
                 policy_kwargs=None,
                 algo_kwargs=None,
+                noise_sigma=args.noise_sigma,
             )
     except (ValueError, TypeError, FileExistsError, gym.error.Error) as exc:
         fail(PROG, _first_line(exc))

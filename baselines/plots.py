@@ -32,6 +32,7 @@ import csv
 import math
 import os
 import re
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -48,7 +49,7 @@ DPI = 150
 ENV_ORDER = ("DoubleIntegrator", "PlanarArm", "Acrobot-cont", "MountainCar-cont")
 """Panel / row order: the paper's; other envs follow in order of appearance."""
 
-METHOD_ORDER = ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)", "PPS")
+METHOD_ORDER = ("DDPG", "SAC", "DDPG-SB2", "SAC(D_DDPG)", "SAC(D_SAC)", "SAC(D_DDPG-SB2)", "PPS")
 DIRECT_METHODS = frozenset({"DDPG", "SAC"})
 """Methods that learn online (used when a row's ``kind`` is empty)."""
 
@@ -64,6 +65,7 @@ _EXTRA_COLORS = ("#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 METHOD_LABELS = {
     "SAC(D_DDPG)": r"SAC($\mathcal{D}_\mathrm{DDPG}$)",
     "SAC(D_SAC)": r"SAC($\mathcal{D}_\mathrm{SAC}$)",
+    "SAC(D_DDPG-SB2)": r"SAC($\mathcal{D}_\mathrm{DDPG\text{-}SB2}$)",
     "PPS": "PPS (ours)",
 }
 
@@ -340,12 +342,12 @@ def plot_learning_curves(
     if budget_drawn:
         note += ", stopping at their interaction budget (dotted line)"
     note += "; solid: indirect (fixed buffer)"
-    fig.legend(
+    fig.legend(  # as wide as the panels: 2 entries and ~50 characters of note per panel
         handles,
         labels,
         loc="outside lower center",
-        ncols=min(len(handles), 5),
-        title=note,
+        ncols=min(len(handles), 5, 2 * ncols),
+        title=textwrap.fill(note, width=50 * ncols),
         title_fontsize="small",
         frameon=False,
     )

@@ -12,11 +12,12 @@ The grid follows the paper's protocol (sections "Experimental Evaluation" and "R
   :class:`pps_explore.PlannerExplorer` with ``default_config(env_id, seed=seed)``;
   ``ddpg`` and ``sac`` are Stable-Baselines3 trained online by
   :func:`baselines.collect.collect`, which records every transition they saw and their
-  "direct" learning curve; ``pps-ra`` (only on request, ``--collectors``) is ``pps``
-  with ``sampler="reward-adaptive"``. Each cell writes the Minari dataset
-  ``repro-<preset>/<env-slug>/<collector>-s<seed>-v0`` (e.g.
+  "direct" learning curve. Only on request (``--collectors``): ``pps-ra`` is ``pps``
+  with ``sampler="reward-adaptive"``, and ``ddpg-sb2`` is DDPG with the defaults of
+  Stable Baselines v2, the library the paper used (:data:`SB2_DDPG_KWARGS`). Each cell
+  writes the Minari dataset ``repro-<preset>/<env-slug>/<collector>-s<seed>-v0`` (e.g.
   ``repro-quick/acrobot-cont/sac-s2-v0``) and ``<out>/cells/collect/<env>/<collector>-s<seed>.json``
-  (coverage, steps, episodes, wall time, dataset id, and for ``ddpg``/``sac`` the direct
+  (coverage, steps, episodes, wall time, dataset id, and for the SB3 collectors the direct
   curve ``<out>/curves/<env>/<collector>-s<seed>--direct.csv``).
 - **offline** cells ``(env, dataset collector, seed, learner)``: SAC trained on the fixed
   dataset by :func:`baselines.offline.train_offline` (the paper's SAC(D_DDPG), SAC(D_SAC)
@@ -120,6 +121,8 @@ __all__ = [
     "ENVS",
     "PAPER_TABLE1",
     "PPS_SAMPLERS",
+    "SB2_DDPG_KWARGS",
+    "SB3_COLLECTORS",
     "PRESETS",
     "Cell",
     "Estimate",
@@ -158,11 +161,49 @@ COLLECTORS = ("pps", "ddpg", "sac")
 """The paper's collectors: what the presets run."""
 PPS_SAMPLERS = {"pps": "uniform", "pps-ra": "reward-adaptive"}
 """The PPS collectors and the target sampler of each (all else is ``default_config``)."""
-ALL_COLLECTORS = (*COLLECTORS, "pps-ra")
-"""What ``--collectors`` accepts: the paper's and ``pps-ra`` (the reward-adaptive sampler)."""
+SB2_DDPG_KWARGS: dict[str, Any] = {
+    "learning_rate": 1e-3,
+    "buffer_size": 50_000,
+    "learning_starts": 100,
+    "batch_size": 128,
+    "tau": 0.001,
+    "gamma": 0.99,
+    "train_freq": 100,
+    "gradient_steps": 50,
+}
+"""SB3 ``DDPG`` arguments for the defaults of Stable Baselines (v2), which the paper used.
+
+SB2's ``DDPG`` rolls out ``nb_rollout_steps=100`` env steps, then trains
+``nb_train_steps=50`` batches of 128 (``train_freq``, ``gradient_steps``), with
+``tau=0.001``, a 50,000-transition buffer, 64x64 networks and no action noise. SB3 has
+one learning rate for actor and critic: SB2's critic rate 1e-3 is taken (SB2's actor
+rate is 1e-4).
+"""
+SB3_COLLECTORS: dict[str, tuple[str, dict[str, Any], dict[str, Any] | None, float | None]] = {
+    "ddpg": ("ddpg", {}, None, None),
+    "sac": ("sac", {}, None, None),
+    "ddpg-sb2": ("ddpg", SB2_DDPG_KWARGS, {"net_arch": [64, 64]}, 0.0),
+}
+"""The SB3 collectors: ``(algorithm, constructor arguments, policy_kwargs, noise_sigma)``
+each sets over the preset's; ``ddpg-sb2`` is DDPG with Stable Baselines v2's defaults."""
+ALL_COLLECTORS = (*COLLECTORS, "pps-ra", "ddpg-sb2")
+"""What ``--collectors`` accepts: the paper's, ``pps-ra`` (the reward-adaptive sampler)
+and ``ddpg-sb2`` (DDPG with Stable Baselines v2's defaults)."""
 TABLE_COLUMNS = ("ddpg", "sac", "pps")
-COLLECTOR_TITLES = {"ddpg": "DDPG", "sac": "SAC", "pps": "PPS", "pps-ra": "PPS-RA"}
-INDIRECT_METHODS = {"ddpg": "SAC(D_DDPG)", "sac": "SAC(D_SAC)", "pps": "PPS", "pps-ra": "PPS-RA"}
+COLLECTOR_TITLES = {
+    "ddpg": "DDPG",
+    "sac": "SAC",
+    "pps": "PPS",
+    "pps-ra": "PPS-RA",
+    "ddpg-sb2": "DDPG-SB2",
+}
+INDIRECT_METHODS = {
+    "ddpg": "SAC(D_DDPG)",
+    "sac": "SAC(D_SAC)",
+    "pps": "PPS",
+    "pps-ra": "PPS-RA",
+    "ddpg-sb2": "SAC(D_DDPG-SB2)",
+}
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "DoubleIntegrator": {"ddpg": (22.5, 2.4), "sac": (18.9, 4.8), "pps": (93.7, 1.0)},
     "PlanarArm": {"ddpg": (32.1, 3.0), "sac": (9.3, 2.0), "pps": (84.6, 0.5)},
@@ -590,8 +631,9 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
             from baselines.collect import collect
 
             curve = direct_curve_path(out, cell)
+            algo, settings, policy_kwargs, noise_sigma = SB3_COLLECTORS[cell.collector]
             res = collect(
-                cell.collector,
+                algo,
                 cell.env,
                 preset.collect_steps,
                 cell.seed,
@@ -600,8 +642,9 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
                 eval_every=preset.eval_every,
                 eval_episodes=preset.eval_episodes,
                 curve_path=curve,
-                policy_kwargs=preset.policy_kwargs(),
-                algo_kwargs=preset.algo_kwargs(),
+                policy_kwargs=policy_kwargs or preset.policy_kwargs(),
+                algo_kwargs={**preset.algo_kwargs(), **settings},
+                noise_sigma=noise_sigma,
                 torch_threads=1,
             )
             result.update(
@@ -1077,14 +1120,14 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
     """Every learning-curve point under ``out``: direct (online) and indirect (offline)."""
     rows: list[dict[str, Any]] = []
     for r in records:
-        if r.get("curve") and r["collector"] in ("ddpg", "sac"):
+        if r.get("curve") and r["collector"] in SB3_COLLECTORS:
             path = out / r["curve"]
             if path.is_file():
                 base = {
                     "env": r["env"],
                     "method": COLLECTOR_TITLES[r["collector"]],
                     "kind": "direct",
-                    "learner": f"sb3-{r['collector']}",
+                    "learner": f"sb3-{r['collector']}",  # sb3-ddpg-sb2: DDPG, SB2 settings
                     "dataset_collector": "",
                     "seed": int(r["seed"]),
                 }
@@ -1120,7 +1163,17 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
     return rows
 
 
-FINAL_METHODS = ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)", "PPS", "PPS-RA")
+FINAL_METHODS = (
+    "DDPG",
+    "DDPG-SB2",
+    "SAC",
+    "SAC(D_DDPG)",
+    "SAC(D_DDPG-SB2)",
+    "SAC(D_SAC)",
+    "PPS",
+    "PPS-RA",
+)
+"""Column order of ``returns.md``; a method not listed follows them, never dropped."""
 
 
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
@@ -1136,7 +1189,8 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
         if step >= seeds.get(seed, (-1, 0.0))[0]:
             seeds[seed] = (step, float(row["mean_return"]))
     envs = sorted({env for env, _ in last}, key=_env_order)
-    methods = [m for m in FINAL_METHODS if any((e, m) in last for e in envs)]
+    present = {m for _, m in last}
+    methods = [m for m in FINAL_METHODS if m in present] + sorted(present - set(FINAL_METHODS))
     lines = [
         f"# Final evaluation returns, preset `{preset.name}`",
         "",
@@ -1297,7 +1351,8 @@ def build_parser() -> argparse.ArgumentParser:
         choices=ALL_COLLECTORS,
         default=None,
         help="collectors (default: the preset's), e.g. --collectors pps for PPS coverage "
-        "alone; pps-ra is PPS with the reward-adaptive target sampler (not in the presets)",
+        "alone; not in the presets: pps-ra (PPS with the reward-adaptive target sampler) "
+        "and ddpg-sb2 (DDPG with Stable Baselines v2's defaults, as the paper ran it)",
     )
     parser.add_argument("--stage", choices=STAGES, default="all")
     parser.add_argument(

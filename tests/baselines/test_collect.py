@@ -93,6 +93,10 @@ def _episodes(dataset_id):
     return list(minari.load_dataset(dataset_id).iterate_episodes())
 
 
+def _meta(result) -> dict:
+    return minari.load_dataset(result.dataset_id).storage.metadata
+
+
 def _flat(episodes):
     """Transition arrays ``(obs, next_obs, action, reward, terminated, truncated)``."""
     return (
@@ -207,6 +211,23 @@ def test_seeded_runs_are_deterministic(runs, tmp_path) -> None:
     assert not np.array_equal(base[2], changed[2])
 
 
+def test_ddpg_noise_sigma_is_used_and_recorded(runs, tmp_path) -> None:
+    quiet = _tiny_run(
+        "ddpg", WALK_ID, DDPG_STEPS, 0, tmp_path, dataset_id="noise/quiet-v0", noise_sigma=0
+    )
+    loud = _tiny_run(
+        "ddpg", WALK_ID, DDPG_STEPS, 0, tmp_path, dataset_id="noise/loud-v0", noise_sigma=0.3
+    )
+    assert quiet.model.action_noise is None
+    assert loud.model.action_noise._sigma.tolist() == [0.3]
+    hp = {r.dataset_id: _meta(r)["hyperparameters"] for r in (quiet, loud)}
+    assert hp[quiet.dataset_id]["action_noise"] is None
+    assert hp[loud.dataset_id]["action_noise"]["sigma"] == [0.3]
+    default = _flat(_episodes(runs["ddpg"].dataset_id))[2]  # actions at sigma 0.1, seed 0
+    for run in (quiet, loud):
+        assert not np.array_equal(_flat(_episodes(run.dataset_id))[2], default)
+
+
 def test_curve_csv_and_sidecar(runs) -> None:
     result = runs["sac"]
     points = read_curve(result.curve_path)
@@ -259,6 +280,10 @@ def test_api_rejects_bad_arguments_before_training(runs, tmp_path, monkeypatch) 
         (ValueError, dict(eval_every=0)),
         (ValueError, dict(dataset_id="no version")),
         (ValueError, dict(algo_kwargs={"seed": 3})),
+        (ValueError, dict(noise_sigma=0.2)),  # SAC takes no action noise
+        (ValueError, dict(algo="ddpg", noise_sigma=-0.1)),
+        (ValueError, dict(algo="ddpg", noise_sigma=float("nan"))),
+        (ValueError, dict(algo="ddpg", noise_sigma=True)),
         (FileExistsError, dict(dataset_id=runs["sac"].dataset_id)),
         (TypeError, dict(env_name="CartPole-v1")),
     ]

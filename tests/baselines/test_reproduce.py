@@ -322,3 +322,26 @@ def test_coverage_table_cells_median_iqr_and_one_seed():
     assert cells[3] == "21.0 (1 seed)"
     assert cells[5] == f"{q50:.1f} ({q75 - q25:.1f})"
     assert cells[-1] == "1/5"
+
+
+def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path):
+    out = tmp_path / "out"
+    result = _run(out, "--collectors", "ddpg-sb2", "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    assert "warning" not in result.stderr
+    rows, _ = _rows(out / "coverage.csv")
+    assert [r["collector"] for r in rows] == ["ddpg-sb2"]
+    meta = minari.load_dataset(rows[0]["dataset_id"]).storage.metadata
+    assert meta["algorithm"] == "ddpg"
+    hp = meta["hyperparameters"]
+    assert hp["action_noise"] is None and hp["net_arch"] == [64, 64]
+    assert hp["train_freq"] == [100, "step"] and hp["gradient_steps"] == 50
+    for name in ("batch_size", "tau", "buffer_size", "learning_starts", "learning_rate"):
+        assert hp[name] == reproduce.SB2_DDPG_KWARGS[name], name
+    rets, _ = _rows(out / "returns.csv")
+    assert {(r["method"], r["kind"]) for r in rets} == {
+        ("DDPG-SB2", "direct"),
+        ("SAC(D_DDPG-SB2)", "indirect"),
+    }
+    assert "| env | DDPG-SB2 | SAC(D_DDPG-SB2) |" in (out / "returns.md").read_text()
+    assert "| DDPG-SB2 | seeds |" in (out / "coverage.md").read_text()
