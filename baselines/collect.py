@@ -92,6 +92,8 @@ from pps_explore import (
 __all__ = [
     "ALGORITHMS",
     "DDPG_NOISE_SIGMA",
+    "SB2_DDPG_KWARGS",
+    "SB2_DDPG_POLICY_KWARGS",
     "DEFAULT_EVAL_EPISODES",
     "DEFAULT_EVAL_EVERY",
     "CollectResult",
@@ -107,6 +109,26 @@ PROG = "python -m baselines.collect"
 ALGORITHMS = ("ddpg", "sac")
 DDPG_NOISE_SIGMA = 0.1
 """Std of DDPG's Gaussian exploration noise, per action dimension, in ``[-1, 1]`` units."""
+SB2_DDPG_KWARGS: dict[str, Any] = {
+    "learning_rate": 1e-3,
+    "buffer_size": 50_000,
+    "learning_starts": 100,
+    "batch_size": 128,
+    "tau": 0.001,
+    "gamma": 0.99,
+    "train_freq": 100,
+    "gradient_steps": 50,
+}
+"""SB3 ``DDPG`` arguments for the defaults of Stable Baselines (v2), which the paper used.
+
+SB2's ``DDPG`` rolls out ``nb_rollout_steps=100`` env steps, then trains
+``nb_train_steps=50`` batches of 128 (``train_freq``, ``gradient_steps``), with
+``tau=0.001``, a 50,000-transition buffer, 64x64 networks
+(:data:`SB2_DDPG_POLICY_KWARGS`) and no action noise. SB3 has one learning rate for actor
+and critic: SB2's critic rate 1e-3 is taken (SB2's actor rate is 1e-4).
+"""
+SB2_DDPG_POLICY_KWARGS: dict[str, Any] = {"net_arch": [64, 64]}
+"""SB3 ``policy_kwargs`` for Stable Baselines v2's DDPG ``MlpPolicy`` (64x64, ReLU)."""
 DEFAULT_EVAL_EVERY = 5000
 DEFAULT_EVAL_EPISODES = 10
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
@@ -461,6 +483,17 @@ def _plan(
     reserved = sorted(RESERVED_KWARGS.intersection(extra))
     if reserved:
         raise ValueError(f"algo_kwargs may not set {', '.join(reserved)} (collect sets them)")
+    freq = extra.get("train_freq", 1)
+    steps_per_rollout = freq if isinstance(freq, int) else None
+    if isinstance(freq, tuple | list) and len(freq) == 2 and freq[1] == "step":
+        steps_per_rollout = freq[0]
+    if isinstance(steps_per_rollout, int) and steps_per_rollout > 0:
+        if eval_every % steps_per_rollout:
+            raise ValueError(
+                f"eval_every ({eval_every}) must be a multiple of train_freq "
+                f"({steps_per_rollout} steps): evaluations happen between rollouts, where "
+                "the policy changes"
+            )
     pkw = None if policy_kwargs is None else dict(policy_kwargs)
     try:
         json.dumps({"algo_kwargs": extra, "policy_kwargs": pkw})
@@ -779,6 +812,12 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"DDPG only: Gaussian action noise in [-1, 1] action units (default "
         f"{DDPG_NOISE_SIGMA}; 0: none, as SB3's and Stable Baselines v2's default)",
     )
+    parser.add_argument(
+        "--sb2-defaults",
+        action="store_true",
+        help="DDPG only: Stable Baselines v2's defaults, as the paper ran it (64x64, 50 "
+        "updates of batch 128 per 100 steps, tau 0.001, no noise unless --noise-sigma)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -786,6 +825,15 @@ def build_parser() -> argparse.ArgumentParser:
 def _first_line(exc: BaseException) -> str:
     text = str(exc)
     return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _cli_noise(args: argparse.Namespace) -> float | None:
+    """``--noise-sigma``; with ``--sb2-defaults`` (DDPG only) and no sigma given, none."""
+    if args.sb2_defaults and args.algo != "ddpg":
+        fail(PROG, "--sb2-defaults is DDPG's (use it with --algo ddpg)")
+    if args.sb2_defaults and args.noise_sigma is None:
+        return 0.0
+    return args.noise_sigma
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -806,9 +854,9 @@ def main(argv: list[str] | None = None) -> None:
                 eval_episodes=args.eval_episodes,
                 eval_seed=None,
                 curve_path=args.curve,
-                policy_kwargs=None,
-                algo_kwargs=None,
-                noise_sigma=args.noise_sigma,
+                policy_kwargs=SB2_DDPG_POLICY_KWARGS if args.sb2_defaults else None,
+                algo_kwargs=SB2_DDPG_KWARGS if args.sb2_defaults else None,
+                noise_sigma=_cli_noise(args),
             )
     except (ValueError, TypeError, FileExistsError, gym.error.Error) as exc:
         fail(PROG, _first_line(exc))

@@ -14,7 +14,8 @@ The grid follows the paper's protocol (sections "Experimental Evaluation" and "R
   :func:`baselines.collect.collect`, which records every transition they saw and their
   "direct" learning curve. Only on request (``--collectors``): ``pps-ra`` is ``pps``
   with ``sampler="reward-adaptive"``, and ``ddpg-sb2`` is DDPG with the defaults of
-  Stable Baselines v2, the library the paper used (:data:`SB2_DDPG_KWARGS`). Each cell
+  Stable Baselines v2, the library the paper used
+  (:data:`baselines.collect.SB2_DDPG_KWARGS`). Each cell
   writes the Minari dataset ``repro-<preset>/<env-slug>/<collector>-s<seed>-v0`` (e.g.
   ``repro-quick/acrobot-cont/sac-s2-v0``) and ``<out>/cells/collect/<env>/<collector>-s<seed>.json``
   (coverage, steps, episodes, wall time, dataset id, and for the SB3 collectors the direct
@@ -114,6 +115,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
+from baselines.collect import SB2_DDPG_KWARGS, SB2_DDPG_POLICY_KWARGS
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -121,7 +123,6 @@ __all__ = [
     "ENVS",
     "PAPER_TABLE1",
     "PPS_SAMPLERS",
-    "SB2_DDPG_KWARGS",
     "SB3_COLLECTORS",
     "PRESETS",
     "Cell",
@@ -161,28 +162,10 @@ COLLECTORS = ("pps", "ddpg", "sac")
 """The paper's collectors: what the presets run."""
 PPS_SAMPLERS = {"pps": "uniform", "pps-ra": "reward-adaptive"}
 """The PPS collectors and the target sampler of each (all else is ``default_config``)."""
-SB2_DDPG_KWARGS: dict[str, Any] = {
-    "learning_rate": 1e-3,
-    "buffer_size": 50_000,
-    "learning_starts": 100,
-    "batch_size": 128,
-    "tau": 0.001,
-    "gamma": 0.99,
-    "train_freq": 100,
-    "gradient_steps": 50,
-}
-"""SB3 ``DDPG`` arguments for the defaults of Stable Baselines (v2), which the paper used.
-
-SB2's ``DDPG`` rolls out ``nb_rollout_steps=100`` env steps, then trains
-``nb_train_steps=50`` batches of 128 (``train_freq``, ``gradient_steps``), with
-``tau=0.001``, a 50,000-transition buffer, 64x64 networks and no action noise. SB3 has
-one learning rate for actor and critic: SB2's critic rate 1e-3 is taken (SB2's actor
-rate is 1e-4).
-"""
 SB3_COLLECTORS: dict[str, tuple[str, dict[str, Any], dict[str, Any] | None, float | None]] = {
     "ddpg": ("ddpg", {}, None, None),
     "sac": ("sac", {}, None, None),
-    "ddpg-sb2": ("ddpg", SB2_DDPG_KWARGS, {"net_arch": [64, 64]}, 0.0),
+    "ddpg-sb2": ("ddpg", SB2_DDPG_KWARGS, SB2_DDPG_POLICY_KWARGS, 0.0),
 }
 """The SB3 collectors: ``(algorithm, constructor arguments, policy_kwargs, noise_sigma)``
 each sets over the preset's; ``ddpg-sb2`` is DDPG with Stable Baselines v2's defaults."""

@@ -336,11 +336,12 @@ def test_cli_small_run(minari_root, tmp_path) -> None:
             "--dataset-id",
             "cli/di/ddpg-v0",
             "--eval-every",
-            "150",
+            "100",
             "--eval-episodes",
             "1",
             "--curve",
             str(curve),
+            "--sb2-defaults",
             "--no-progress",
         ],
         minari_root,
@@ -352,7 +353,10 @@ def test_cli_small_run(minari_root, tmp_path) -> None:
     assert _datasets(minari_root) == ["cli/di/ddpg-v0"]
     dataset = minari.load_dataset("cli/di/ddpg-v0")
     assert dataset.total_steps == 300 and dataset.storage.metadata["seed"] == 2
-    assert [p.step for p in read_curve(curve)] == [0, 150, 300]
+    assert [p.step for p in read_curve(curve)] == [0, 100, 200, 300]
+    hp = dataset.storage.metadata["hyperparameters"]  # --sb2-defaults, no --noise-sigma
+    assert hp["net_arch"] == [64, 64] and hp["gradient_steps"] == 50
+    assert hp["action_noise"] is None
 
 
 @pytest.mark.parametrize(
@@ -364,8 +368,24 @@ def test_cli_small_run(minari_root, tmp_path) -> None:
         ["--algo", "sac", "--env", "DoubleIntegrator", "--steps", "100", "--eval-every", "0"],
         ["--algo", "sac", "--env", "CartPole-v1", "--steps", "100"],
         ["--algo", "sac", "--env", "DoubleIntegrator", "--steps", "100", "--dataset-id", "EXISTS"],
+        ["--algo", "sac", "--env", "DoubleIntegrator", "--steps", "100", "--sb2-defaults"],
+        ["--algo", "sac", "--env", "DoubleIntegrator", "--steps", "100", "--noise-sigma", "0.2"],
+        ["--algo", "ddpg", "--env", "DoubleIntegrator", "--steps", "100", "--noise-sigma", "-1"],
+        ["--algo", "ddpg", "--env", "DoubleIntegrator", "--steps", "300", "--sb2-defaults"]
+        + ["--eval-every", "150"],  # SB2 trains every 100 steps: 150 falls inside a rollout
     ],
-    ids=["algo", "env", "steps", "eval-every", "discrete", "exists"],
+    ids=[
+        "algo",
+        "env",
+        "steps",
+        "eval-every",
+        "discrete",
+        "exists",
+        "sb2-sac",
+        "sac-noise",
+        "sigma",
+        "sb2-eval-every",
+    ],
 )
 def test_cli_bad_input_is_one_line_and_writes_nothing(shared_runs, tmp_path, args) -> None:
     root, runs = shared_runs
