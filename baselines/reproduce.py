@@ -1162,6 +1162,8 @@ FINAL_METHODS = (
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """The final evaluation return of each (env, method): median (25-75 %) over seeds.
 
+    A cell of one seed reads ``value (1 seed)``.
+
     "Final" is each seed's last evaluation: after the online budget for the direct
     methods, after the last offline update for the indirect ones.
     """
@@ -1192,11 +1194,10 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             if not values:
                 cells.append("-")
                 continue
-            q1, q3 = (
-                statistics.quantiles(values, n=4, method="inclusive")[::2]
-                if len(values) > 1
-                else (values[0], values[0])
-            )
+            if len(values) == 1:  # no spread to show (as in coverage.md)
+                cells.append(f"{values[0]:.1f} (1 seed)")
+                continue
+            q1, q3 = statistics.quantiles(values, n=4, method="inclusive")[::2]
             cells.append(f"{statistics.median(values):.1f} ({q1:.1f} to {q3:.1f})")
         lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

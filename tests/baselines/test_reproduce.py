@@ -89,7 +89,7 @@ def _check_outputs(out: Path) -> None:
         if r["method"] == "PPS":
             last[r["seed"]] = max(last.get(r["seed"], (-1, 0)), (int(r["step"]), r["mean_return"]))
     value = float(next(iter(last.values()))[1])
-    assert f"| {value:.1f} ({value:.1f} to {value:.1f}) |" in final
+    assert f"| {value:.1f} (1 seed) |" in final  # one seed: no spread to show
 
     run = json.loads((out / "run.json").read_text())
     assert run["preset"]["name"] == "smoke"
