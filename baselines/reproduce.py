@@ -85,7 +85,8 @@ Outputs, recomputed after every run from all cell files under the out dir (earli
 with other ``--envs``/``--seeds`` included): ``coverage.csv``,
 ``coverage.md`` (Table 1: median (IQR) over seeds, beside the paper's numbers),
 ``returns.csv`` (every learning curve point; ``kind`` ``direct`` or ``indirect``),
-``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed) and the
+``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed, and a
+summary of each earlier invocation in ``earlier_runs``) and the
 figures of :mod:`baselines.plots` (``learning_curves.png``, ``coverage_heatmap.png``, PPS
 trees); a figure that cannot be drawn is a warning, not a failure.
 """
@@ -1389,6 +1390,25 @@ def _check_out_dir(out: Path, preset: Preset) -> None:
             fail(PROG, f"cannot write to {out}: {exc.strerror or exc}")
 
 
+RUN_SUMMARY_KEYS = ("started", "ended", "wall_s", "stage", "executor", "workers", "cells")
+"""What ``run.json`` keeps of each earlier invocation (``earlier_runs``)."""
+
+
+def _earlier_runs(path: Path) -> list[dict[str, Any]]:
+    """The invocations before this one, oldest first, from the ``run.json`` it replaces.
+
+    A grid resumed across sessions keeps the wall time and cell counts of every run;
+    each entry holds :data:`RUN_SUMMARY_KEYS` and the machine's CPU count.
+    """
+    old = _read_json(path)
+    if old is None:
+        return []
+    earlier = [r for r in old.get("earlier_runs", []) if isinstance(r, dict)]
+    summary = {k: old[k] for k in RUN_SUMMARY_KEYS if k in old}
+    summary["cpu_count"] = old.get("machine", {}).get("cpu_count")
+    return [*earlier, summary]
+
+
 def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
@@ -1475,6 +1495,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "failed": failed,
         },
     }
+    run_info["earlier_runs"] = _earlier_runs(out / "run.json")
     _atomic_json(out / "run.json", run_info)
     for name in ("coverage_md", "coverage_csv", "returns_csv"):
         _say(f"wrote {paths[name]}")

@@ -122,6 +122,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert "running" not in again.stdout
     assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
     assert {p: p.stat().st_mtime_ns for p in cells} == mtimes
+    run = json.loads((out / "run.json").read_text())  # the first run is kept in summary
+    assert run["cells"] == {"done": 0, "skipped": 6, "failed": 0}
+    assert [r["cells"] for r in run["earlier_runs"]] == [{"done": 6, "skipped": 0, "failed": 0}]
+    assert run["earlier_runs"][0]["workers"] == 2 and run["earlier_runs"][0]["wall_s"] > 0
 
     curve = out / "curves/DoubleIntegrator/sac-s0--d3rlpy-sac.csv"
     old_curve = curve.read_bytes()
@@ -146,6 +150,7 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert fourth.returncode == 0, fourth.stderr
     assert "1 datasets are not in the local Minari root" in fourth.stdout
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
+    assert len(json.loads((out / "run.json").read_text())["earlier_runs"]) == 3
     assert not any(line.startswith("collect:") for line in fourth.stdout.splitlines())
     assert "warning" not in fourth.stderr
     assert pps_curve.read_bytes() == old_pps
