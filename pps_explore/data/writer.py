@@ -102,6 +102,12 @@ def validate_dataset_id(dataset_id: str) -> None:
     try:
         parse_dataset_id(dataset_id)
     except ValueError:
+        namespace = dataset_id.rpartition("/")[0]
+        if namespace and len(namespace) < 2:  # Minari's namespace pattern needs two
+            raise ValueError(
+                f"invalid dataset id {dataset_id!r}: Minari needs a namespace of at least "
+                "2 characters, e.g. pps/acrobot-cont/aqr-rrt-v0"
+            ) from None
         raise ValueError(
             f"invalid dataset id {dataset_id!r}: use (namespace/)name-v<version>, "
             "e.g. pps/acrobot-cont/aqr-rrt-v0"
