@@ -615,6 +615,10 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
             from baselines.collect import collect
 
             curve = direct_curve_path(out, cell)
+            if cell.collector not in SB3_COLLECTORS:
+                raise ValueError(
+                    f"unknown collector {cell.collector!r}: use one of {', '.join(ALL_COLLECTORS)}"
+                )
             algo, settings, policy_kwargs, noise_sigma = SB3_COLLECTORS[cell.collector]
             res = collect(
                 algo,

@@ -31,6 +31,7 @@ ENVS = ["DoubleIntegrator", "PlanarArm", "Acrobot-cont", "MountainCar-cont"]
 @pytest.mark.parametrize("env_name", ENVS)
 def test_interrupt_and_resume_equals_uninterrupted(env_name: str) -> None:
     steps = 1500
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN under `nohup ... &`, else Python's
     PlannerExplorer(make_env(env_name)).collect(steps, "ref/run-v0")
     ckpt = checkpoint_path("res/run-v0")
     # interrupted twice (SIGINT, then SIGTERM during the first resume), resumed twice
@@ -47,7 +48,7 @@ def test_interrupt_and_resume_equals_uninterrupted(env_name: str) -> None:
         assert info.value.exit_code == 128 + signum
         assert 0 < info.value.steps_done < steps
         assert ckpt.exists() and not dataset_exists("res/run-v0")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert signal.getsignal(signal.SIGINT) is before  # handlers restored
     saved = load_checkpoint(ckpt)
     assert saved.steps_done == sum(e.length for e in saved.extensions)
     PlannerExplorer(make_env(env_name)).collect(steps, "res/run-v0", checkpoint=ckpt, resume=True)
@@ -91,6 +92,7 @@ def test_cli_second_signal_exits_at_once(minari_root) -> None:
 
 def test_second_signal_aborts_at_once_and_writes_nothing() -> None:
     calls = [0]
+    before = signal.getsignal(signal.SIGINT)
 
     def progress(ext) -> None:
         calls[0] += 1
@@ -103,7 +105,7 @@ def test_second_signal_aborts_at_once_and_writes_nothing() -> None:
             500, "res/abort-v0", checkpoint=checkpoint_path("res/abort-v0"), progress=progress
         )
     assert not dataset_exists("res/abort-v0")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_resume_refuses_other_config_env_and_fewer_steps() -> None:

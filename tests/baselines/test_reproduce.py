@@ -261,10 +261,10 @@ def test_ray_executor(tmp_path, monkeypatch):
 
 def test_run_cell_leaves_its_traceback(tmp_path):
     cell = Cell("collect", "DoubleIntegrator", "bogus", 0)
-    with pytest.raises(ValueError, match="unknown algorithm"):
+    with pytest.raises(ValueError, match="unknown collector 'bogus'"):
         reproduce.run_cell(SMOKE, cell, str(tmp_path))
     text = reproduce.error_path(tmp_path, cell).read_text()
-    assert "Traceback" in text and "unknown algorithm" in text
+    assert "Traceback" in text and "unknown collector" in text
     assert not reproduce.collect_json_path(tmp_path, cell).exists()
 
 
