@@ -12,8 +12,10 @@ Hyperparameters are SB3's defaults, with one exception: DDPG gets Gaussian explo
 noise ``NormalActionNoise(0, 0.1)`` on every action dimension (the paper's "exploration
 noise"), because SB3's own default for DDPG is *no* action noise. SB3 adds the noise to
 the action scaled to ``[-1, 1]`` and clips, so ``0.1`` is in those normalised units.
-SAC explores with its own stochastic policy and gets no added noise. Both run on the CPU
-with one torch thread, so a seeded run is reproducible.
+SAC explores with its own stochastic policy and gets no added noise. ``noise_sigma``
+(``--noise-sigma``) sets DDPG's noise, and ``--sb2-defaults`` runs DDPG with the defaults
+of Stable Baselines v2, the library the paper used (:data:`SB2_DDPG_KWARGS`). Both
+algorithms run on the CPU with one torch thread, so a seeded run is reproducible.
 
 How transitions are recorded: an :class:`EpisodeRecorder` (a ``gymnasium.Wrapper``) sits
 between ``gymnasium.make(...)`` (``TimeLimit`` included) and SB3, which puts its
