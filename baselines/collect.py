@@ -95,6 +95,7 @@ __all__ = [
     "ALGORITHMS",
     "DDPG_NOISE_SIGMA",
     "SB2_DDPG_KWARGS",
+    "SB2_DDPG_NOISE_SIGMA",
     "SB2_DDPG_POLICY_KWARGS",
     "DEFAULT_EVAL_EPISODES",
     "DEFAULT_EVAL_EVERY",
@@ -131,6 +132,8 @@ and critic: SB2's critic rate 1e-3 is taken (SB2's actor rate is 1e-4).
 """
 SB2_DDPG_POLICY_KWARGS: dict[str, Any] = {"net_arch": [64, 64]}
 """SB3 ``policy_kwargs`` for Stable Baselines v2's DDPG ``MlpPolicy`` (64x64, ReLU)."""
+SB2_DDPG_NOISE_SIGMA = 0.0
+"""Stable Baselines v2's DDPG adds no action noise by default (``action_noise=None``)."""
 DEFAULT_EVAL_EVERY = 5000
 DEFAULT_EVAL_EPISODES = 10
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
@@ -834,7 +837,7 @@ def _cli_noise(args: argparse.Namespace) -> float | None:
     if args.sb2_defaults and args.algo != "ddpg":
         fail(PROG, "--sb2-defaults is DDPG's (use it with --algo ddpg)")
     if args.sb2_defaults and args.noise_sigma is None:
-        return 0.0
+        return SB2_DDPG_NOISE_SIGMA
     return args.noise_sigma
 
 

@@ -116,7 +116,6 @@ from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
-from baselines.collect import SB2_DDPG_KWARGS, SB2_DDPG_POLICY_KWARGS
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -163,13 +162,13 @@ COLLECTORS = ("pps", "ddpg", "sac")
 """The paper's collectors: what the presets run."""
 PPS_SAMPLERS = {"pps": "uniform", "pps-ra": "reward-adaptive"}
 """The PPS collectors and the target sampler of each (all else is ``default_config``)."""
-SB3_COLLECTORS: dict[str, tuple[str, dict[str, Any], dict[str, Any] | None, float | None]] = {
-    "ddpg": ("ddpg", {}, None, None),
-    "sac": ("sac", {}, None, None),
-    "ddpg-sb2": ("ddpg", SB2_DDPG_KWARGS, SB2_DDPG_POLICY_KWARGS, 0.0),
+SB3_COLLECTORS: dict[str, tuple[str, bool]] = {
+    "ddpg": ("ddpg", False),
+    "sac": ("sac", False),
+    "ddpg-sb2": ("ddpg", True),
 }
-"""The SB3 collectors: ``(algorithm, constructor arguments, policy_kwargs, noise_sigma)``
-each sets over the preset's; ``ddpg-sb2`` is DDPG with Stable Baselines v2's defaults."""
+"""The SB3 collectors: ``(algorithm, with Stable Baselines v2's defaults)``. Those defaults
+(``baselines.collect.SB2_DDPG_*``) are set over the preset's collector settings."""
 ALL_COLLECTORS = (*COLLECTORS, "pps-ra", "ddpg-sb2")
 """What ``--collectors`` accepts: the paper's, ``pps-ra`` (the reward-adaptive sampler)
 and ``ddpg-sb2`` (DDPG with Stable Baselines v2's defaults)."""
@@ -612,14 +611,19 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
                 curve=None,
             )
         else:
-            from baselines.collect import collect
+            from baselines.collect import (
+                SB2_DDPG_KWARGS,
+                SB2_DDPG_NOISE_SIGMA,
+                SB2_DDPG_POLICY_KWARGS,
+                collect,
+            )
 
             curve = direct_curve_path(out, cell)
             if cell.collector not in SB3_COLLECTORS:
                 raise ValueError(
                     f"unknown collector {cell.collector!r}: use one of {', '.join(ALL_COLLECTORS)}"
                 )
-            algo, settings, policy_kwargs, noise_sigma = SB3_COLLECTORS[cell.collector]
+            algo, sb2 = SB3_COLLECTORS[cell.collector]
             res = collect(
                 algo,
                 cell.env,
@@ -630,9 +634,9 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
                 eval_every=preset.eval_every,
                 eval_episodes=preset.eval_episodes,
                 curve_path=curve,
-                policy_kwargs=policy_kwargs or preset.policy_kwargs(),
-                algo_kwargs={**preset.algo_kwargs(), **settings},
-                noise_sigma=noise_sigma,
+                policy_kwargs=SB2_DDPG_POLICY_KWARGS if sb2 else preset.policy_kwargs(),
+                algo_kwargs={**preset.algo_kwargs(), **(SB2_DDPG_KWARGS if sb2 else {})},
+                noise_sigma=SB2_DDPG_NOISE_SIGMA if sb2 else None,
                 torch_threads=1,
             )
             result.update(
@@ -1151,17 +1155,9 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
     return rows
 
 
-FINAL_METHODS = (
-    "DDPG",
-    "DDPG-SB2",
-    "SAC",
-    "SAC(D_DDPG)",
-    "SAC(D_DDPG-SB2)",
-    "SAC(D_SAC)",
-    "PPS",
-    "PPS-RA",
-)
-"""Column order of ``returns.md``; a method not listed follows them, never dropped."""
+FINAL_METHODS = (*(COLLECTOR_TITLES[c] for c in SB3_COLLECTORS), *INDIRECT_METHODS.values())
+"""Column order of ``returns.md``: the direct methods, then the indirect ones; a method not
+listed follows them, never dropped."""
 
 
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:

@@ -12,6 +12,7 @@ import minari
 import pytest
 
 from baselines import reproduce
+from baselines.collect import SB2_DDPG_KWARGS
 from baselines.reproduce import (
     COVERAGE_FIELDS,
     PRESETS,
@@ -342,7 +343,7 @@ def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path
     assert hp["action_noise"] is None and hp["net_arch"] == [64, 64]
     assert hp["train_freq"] == [100, "step"] and hp["gradient_steps"] == 50
     for name in ("batch_size", "tau", "buffer_size", "learning_starts", "learning_rate"):
-        assert hp[name] == reproduce.SB2_DDPG_KWARGS[name], name
+        assert hp[name] == SB2_DDPG_KWARGS[name], name
     rets, _ = _rows(out / "returns.csv")
     assert {(r["method"], r["kind"]) for r in rets} == {
         ("DDPG-SB2", "direct"),
