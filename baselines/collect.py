@@ -82,6 +82,7 @@ from baselines.cli_common import (
     positive_int,
 )
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
+from baselines.legacy_gym import import_quietly
 from pps_explore import (
     Episode,
     check_new_dataset_id,
@@ -641,6 +642,7 @@ def _run(
     plan: _Plan, started: float, *, progress: bool, keep_model: bool, torch_threads: int | None
 ) -> CollectResult:
     """Train, record, evaluate, then write the dataset, the curve and its sidecar."""
+    import_quietly()  # before SB3, which imports the legacy gym
     import stable_baselines3
     import torch
 

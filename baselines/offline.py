@@ -39,8 +39,6 @@ updates/s. The CSV layout is :mod:`baselines.curves`'s, shared with the online c
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import json
 import math
 import os
@@ -65,6 +63,7 @@ from baselines.cli_common import (
     positive_int,
 )
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
+from baselines.legacy_gym import import_quietly
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 
 __all__ = [
@@ -206,18 +205,6 @@ def _unit_bounds(space: gym.spaces.Box) -> bool:
     return bool(np.all(space.low == -1.0) and np.all(space.high == 1.0))
 
 
-def _import_legacy_gym_quietly() -> None:
-    """Import the legacy ``gym`` package, where installed, with its stderr notice dropped.
-
-    d3rlpy and Stable-Baselines3 both ``import gym`` when it is installed, and ``gym``
-    0.26 prints a four-line "unmaintained" notice on stderr at import; nothing here uses it.
-    """
-    if "gym" in sys.modules:
-        return
-    with contextlib.redirect_stderr(io.StringIO()), contextlib.suppress(ImportError):
-        import gym  # noqa: F401
-
-
 def _version(package: str) -> str:
     try:
         return version(package)
@@ -284,7 +271,7 @@ class D3rlpySAC:
         batch_size: int = BATCH_SIZE,
     ) -> None:
         """Build the buffer and the algorithm (see the class docstring)."""
-        _import_legacy_gym_quietly()
+        import_quietly()
         import d3rlpy
         from d3rlpy.models.encoders import VectorEncoderFactory
         from d3rlpy.preprocessing import MinMaxActionScaler
@@ -406,7 +393,7 @@ class SB3SAC:
         """Build the model and fill its buffer (see the class docstring)."""
         import torch
 
-        _import_legacy_gym_quietly()
+        import_quietly()
         from stable_baselines3 import SAC
         from stable_baselines3.common.logger import Logger
 

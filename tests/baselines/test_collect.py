@@ -347,6 +347,7 @@ def test_cli_small_run(minari_root, tmp_path) -> None:
         minari_root,
     )
     assert out.returncode == 0, out.stderr
+    assert out.stderr == ""  # SB3's import of the legacy gym prints its notice unseen
     for word in ("cli/di/ddpg-v0", "env steps     300", "episodes      2", "coverage"):
         assert word in out.stdout
     assert "minari.load_dataset('cli/di/ddpg-v0')" in out.stdout
