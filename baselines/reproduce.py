@@ -61,8 +61,11 @@ PlanarArm 26.585..., Acrobot-cont 0.0, MountainCar-cont -0.4654...).
 Resuming: every cell's output is written atomically (temporary file, then
 ``os.replace``), and a cell is finished when its file exists (collect: its JSON and, for
 ``ddpg``/``sac``, its direct curve; offline: its curve CSV). A rerun skips finished cells
-("N of M cells already finished, skipped"). A collect cell that runs always replaces its
-dataset (``overwrite=True``), so a half-finished earlier attempt does not block it. An
+("N of M cells already finished, skipped"). Progress: each stage prints its cell count
+and estimated wall time (:func:`schedule_seconds` of the rates below), each cell a line
+when it starts (with its estimate) and one when it is done (with its wall time). A
+collect cell that runs always replaces its dataset (``overwrite=True``), so a
+half-finished earlier attempt does not block it. An
 offline cell whose dataset is not in the local Minari root (a fresh machine: datasets
 live in ``MINARI_DATASETS_PATH``, not in the repository) or has another size re-runs its
 collect cell first. That gives the same dataset: collection is deterministic for a seed
@@ -496,6 +499,26 @@ def estimate(preset: Preset) -> Estimate:
         cells[key] += 1
         secs[key] += cell_seconds(preset, cell)
     return Estimate(cells=cells, worker_s=secs)
+
+
+def schedule_seconds(seconds: Sequence[float], workers: int) -> float:
+    """Estimated wall time of cells of ``seconds`` each, longest first on ``workers``.
+
+    Each cell starts on the worker that frees up first, as :func:`run_cells` runs them;
+    unlike :meth:`Estimate.wall_minutes` this counts the last, partly idle round.
+    """
+    loads = [0.0] * max(1, workers)
+    for secs in sorted(seconds, reverse=True):
+        loads[loads.index(min(loads))] += secs
+    return max(loads)
+
+
+def _minutes(seconds: float) -> str:
+    """``<1 min``, ``~12 min`` or ``~2.3 h``, for the progress lines."""
+    minutes = seconds / 60.0
+    if minutes < 1:
+        return "<1 min"
+    return f"~{minutes / 60.0:.1f} h" if minutes >= 90 else f"~{minutes:.0f} min"
 
 
 def describe(preset: Preset) -> str:
@@ -937,7 +960,11 @@ def run_cells(
         return {}
     executor = get_executor()
     queue = sorted(cells, key=lambda c: -cell_seconds(preset, c))  # stable: grid order
-    _say(f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}")
+    wall = schedule_seconds([cell_seconds(preset, c) for c in queue], executor.workers)
+    _say(
+        f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
+        f"{_minutes(wall)} at this machine's measured rates"
+    )
     results: dict[Cell, dict[str, Any]] = {}
     running: dict[Any, Cell] = {}
     n_done = 0
@@ -946,6 +973,7 @@ def run_cells(
             cell = queue.pop(0)
             error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
             running[executor.submit(preset, cell, out)] = cell
+            _say(f"[{title}] started {cell.label} ({_minutes(cell_seconds(preset, cell))})")
         for handle, result, exc in executor.wait(list(running)):
             cell = running.pop(handle)
             n_done += 1

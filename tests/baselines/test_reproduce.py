@@ -22,6 +22,7 @@ from baselines.reproduce import (
     estimate,
     main,
     run_cells,
+    schedule_seconds,
 )
 from tests.helpers import run_module
 
@@ -111,6 +112,9 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     first = _run(out, "--workers", "2")
     assert first.returncode == 0, first.stderr
     assert "collect: 0 of 3 cells already finished, skipped" in first.stdout
+    assert "collect: running 3 cells on 2 local processes, <1 min at" in first.stdout
+    started = [line for line in first.stdout.splitlines() if "] started " in line]
+    assert len(started) == 6 and "[offline] started offline DoubleIntegrator/" in started[-1]
     _check_outputs(out)
     before = {name: (out / name).read_bytes() for name in OUTPUTS}
     cells = sorted((out / "cells").rglob("*.json")) + sorted((out / "curves").rglob("*.csv"))
@@ -187,6 +191,21 @@ def test_out_dir_of_another_configuration_is_refused(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "offline_steps" in err
+
+
+@pytest.mark.parametrize(
+    ("seconds", "workers", "wall"),
+    [
+        ([10.0], 2, 10.0),  # one cell: one worker idles
+        ([5.0, 5.0, 5.0, 5.0], 2, 10.0),
+        ([1.0, 4.0, 1.0, 1.0, 1.0], 2, 4.0),  # the long one first, the rest beside it
+        ([3.0, 3.0, 2.0, 2.0, 2.0], 2, 7.0),  # longest first is not optimal (6): as run
+        ([2.0, 3.0], 0, 5.0),  # no workers is one worker
+        ([], 2, 0.0),
+    ],
+)
+def test_schedule_seconds_is_longest_first_on_the_first_free_worker(seconds, workers, wall):
+    assert schedule_seconds(seconds, workers) == wall
 
 
 def test_describe_and_estimates(capsys):
