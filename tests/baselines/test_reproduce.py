@@ -33,8 +33,10 @@ OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv", "returns.md")
 def _run(out: Path, *extra: str, root: Path | None = None) -> subprocess.CompletedProcess:
     """The smoke preset into ``out``, datasets under ``root`` (default: the test's root)."""
     args = ["--preset", "smoke", "--out-dir", str(out), *extra]
+    # The timeout guards against a hang; it is not a speed check. Idle, a smoke run takes
+    # ~30 s; beside a two-worker grid the Ray one took over 240 s.
     return run_module(
-        "baselines.reproduce", args, root or os.environ["MINARI_DATASETS_PATH"], timeout=240
+        "baselines.reproduce", args, root or os.environ["MINARI_DATASETS_PATH"], timeout=600
     )
 
 
