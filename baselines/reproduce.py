@@ -65,14 +65,14 @@ Resuming: every cell's output is written atomically (temporary file, then
 and estimated wall time (:func:`schedule_seconds` of the rates below), each cell a line
 when it starts (with its estimate) and one when it is done (with its wall time). A
 collect cell that runs always replaces its dataset (``overwrite=True``), so a
-half-finished earlier attempt does not block it. An
-offline cell whose dataset is not in the local Minari root (a fresh machine: datasets
-live in ``MINARI_DATASETS_PATH``, not in the repository) or has another size re-runs its
-collect cell first. That gives the same dataset: collection is deterministic for a seed
-(PPS is bit-deterministic; SB3 on the CPU with one torch thread is deterministic, as the
-collect tests check). ``<out>/preset.json`` records the configuration; an out dir that
-holds another configuration of the preset is refused (``--envs``/``--seeds`` may differ:
-they only add cells).
+half-finished earlier attempt does not block it. An offline cell whose dataset is not
+in the local Minari root (a fresh machine: datasets live in ``MINARI_DATASETS_PATH``,
+not in the repository) or has another size re-runs its collect cell first. That gives
+the same dataset: collection is deterministic for a seed (PPS is bit-deterministic; SB3
+on the CPU with one torch thread is deterministic, as the collect tests check).
+``<out>/preset.json`` records the configuration; an out dir that holds another
+configuration of the preset is refused (``--envs``/``--seeds`` may differ: they only add
+cells).
 
 Executors: ``local`` runs the cells in a ``ProcessPoolExecutor`` (spawn context; each
 worker sets ``torch.set_num_threads(1)`` and OMP/MKL/OpenBLAS to one thread). ``ray`` runs
@@ -959,8 +959,9 @@ def run_cells(
     if not cells:
         return {}
     executor = get_executor()
-    queue = sorted(cells, key=lambda c: -cell_seconds(preset, c))  # stable: grid order
-    wall = schedule_seconds([cell_seconds(preset, c) for c in queue], executor.workers)
+    secs = {cell: cell_seconds(preset, cell) for cell in cells}
+    queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
+    wall = schedule_seconds(list(secs.values()), executor.workers)
     _say(
         f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
         f"{_minutes(wall)} at this machine's measured rates"
@@ -973,7 +974,7 @@ def run_cells(
             cell = queue.pop(0)
             error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
             running[executor.submit(preset, cell, out)] = cell
-            _say(f"[{title}] started {cell.label} ({_minutes(cell_seconds(preset, cell))})")
+            _say(f"[{title}] started {cell.label} ({_minutes(secs[cell])})")
         for handle, result, exc in executor.wait(list(running)):
             cell = running.pop(handle)
             n_done += 1
