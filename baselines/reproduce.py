@@ -669,8 +669,24 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
                 curve=_rel(out, curve),
             )
     result["wall_s"] = time.perf_counter() - started
-    _atomic_json(collect_json_path(out, cell), result)
+    path = collect_json_path(out, cell)
+    if not _same_but_wall_s(_read_json(path), result):
+        _atomic_json(path, result)
     return result
+
+
+def _same_but_wall_s(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> bool:
+    """Whether a collect record on disk says all ``new`` says but for its wall time.
+
+    A re-collection (a fresh Minari root) that gives the same dataset keeps the record of
+    the first collection, so committed results do not change with each machine.
+    """
+    if old is None:
+        return False
+    fresh = json.loads(json.dumps(dict(new), sort_keys=True, default=str))
+    return {k: v for k, v in old.items() if k != "wall_s"} == {
+        k: v for k, v in fresh.items() if k != "wall_s"
+    }
 
 
 def _offline(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:

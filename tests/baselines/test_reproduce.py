@@ -151,6 +151,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     # first, and gets the same dataset and the same curve (collection is deterministic).
     pps_curve = out / "curves/DoubleIntegrator/pps-s0--d3rlpy-sac.csv"
     old_pps = pps_curve.read_bytes()
+    record = out / "cells/collect/DoubleIntegrator/pps-s0.json"
+    old_record = record.read_bytes()
     pps_curve.unlink()
     fresh = tmp_path / "fresh-minari"
     fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", root=fresh)
@@ -161,6 +163,7 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert not any(line.startswith("collect:") for line in fourth.stdout.splitlines())
     assert "warning" not in fourth.stderr
     assert pps_curve.read_bytes() == old_pps
+    assert record.read_bytes() == old_record  # the first collection's record, wall_s too
     assert (out / "returns.csv").read_bytes() == before["returns.csv"]
 
 
