@@ -9,7 +9,9 @@ Plain script (no pytest), one torch thread, on this machine:
   env step after ``learning_starts = 100``; SAC 256x256, DDPG 400x300): env steps/s of
   the whole call (training, recording, the dataset write, two one-episode evaluations);
 - **offline learners** (``baselines.offline.make_learner``, 256x256 tanh, batch 256):
-  updates/s of ``learner.update`` alone;
+  updates/s of ``learner.update`` alone; ``d3rlpy-sac/buffer`` is ``d3rlpy-sac`` with
+  the batches drawn by d3rlpy's own ``sample_transition_batch`` (the same batches as
+  ``baselines.offline.TransitionTable``'s, at the cost of d3rlpy's Python loop);
 - **arithmetic limit**: the FLOPs of one update counted layer by layer (forward
   ``2 * B * in * out`` per linear layer, backward twice the forward), divided by the
   single-thread float32 GEMM rate measured here with ``torch.mm`` at the same sizes.
@@ -100,15 +102,29 @@ def bench_collector(algo: str, env: str, steps: int) -> float:
 
 
 def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
-    """Updates/s of ``learner.update`` (after 50 warm-up updates)."""
+    """Updates/s of ``learner.update`` (after 50 warm-up updates).
+
+    ``learner`` ``d3rlpy-sac/buffer`` is ``d3rlpy-sac`` drawing its batches with d3rlpy's
+    own ``ReplayBuffer.sample_transition_batch`` instead of
+    :class:`baselines.offline.TransitionTable` (the same batches; the cost of its loop).
+    """
     import minari
 
     from baselines.offline import make_learner
 
-    model = make_learner(learner, minari.load_dataset(dataset_id), seed=0)
-    model.update(50)
+    name, _, sampler = learner.partition("/")
+    model = make_learner(name, minari.load_dataset(dataset_id), seed=0)
+
+    def update(n: int) -> None:
+        if sampler == "buffer":
+            for _ in range(n):
+                model.model.update(model.buffer.sample_transition_batch(model.batch_size))
+        else:
+            model.update(n)
+
+    update(50)
     start = time.perf_counter()
-    model.update(updates)
+    update(updates)
     return updates / (time.perf_counter() - start)
 
 
@@ -136,6 +152,7 @@ def main(argv: list[str] | None = None) -> None:
         "sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
         "ddpg": ddpg_update_flops(obs_dim, act_dim, [400, 300]),
         "d3rlpy-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+        "d3rlpy-sac/buffer": sac_update_flops(obs_dim, act_dim, [256, 256]),
         "sb3-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
     }
     for algo in ("sac", "ddpg"):
@@ -144,7 +161,7 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["MINARI_DATASETS_PATH"] = tmp
         PlannerExplorer(env).collect(20_000, "bench/pps-v0")
-        for learner in ("d3rlpy-sac", "sb3-sac"):
+        for learner in ("d3rlpy-sac", "d3rlpy-sac/buffer", "sb3-sac"):
             runs = [
                 bench_learner(learner, "bench/pps-v0", args.updates) for _ in range(args.repeats)
             ]
@@ -182,7 +199,10 @@ def main(argv: list[str] | None = None) -> None:
         "dataset write and two one-episode evaluations. The limit counts only the "
         "linear layers' multiply-adds at GEMM speed: optimizer steps, activations, "
         "batch sampling and framework overhead come on top, and at batch 256 the "
-        "matrices are small enough that per-call overhead matters.",
+        "matrices are small enough that per-call overhead matters. `d3rlpy-sac/buffer` "
+        "draws the same batches as `d3rlpy-sac` with d3rlpy's own "
+        "`ReplayBuffer.sample_transition_batch` (a Python loop over the batch's "
+        "transitions) instead of `baselines.offline.TransitionTable`.",
     ]
     text = "\n".join(lines) + "\n"
     emit(text, args.out)

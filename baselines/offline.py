@@ -243,8 +243,10 @@ class D3rlpySAC:
     """d3rlpy ``SAC`` on the dataset as a d3rlpy ``ReplayBuffer`` (:func:`to_d3rlpy_buffer`).
 
     The algorithm is built from ``env``'s spaces (``build_with_env``) and updated by
-    ``algo.update(buffer.sample_transition_batch(batch_size))``, the body of d3rlpy's
-    own ``fitter`` loop without its logger. Actions go through d3rlpy's
+    ``algo.update(batch)``, the body of d3rlpy's own ``fitter`` loop without its logger,
+    on the batches ``buffer.sample_transition_batch(batch_size)`` would give, drawn by
+    :class:`TransitionTable` (the same draws and arrays, without d3rlpy's Python loop
+    over the batch's transitions). Actions go through d3rlpy's
     ``MinMaxActionScaler`` (env bounds) unless the action space already is ``[-1, 1]``.
 
     Args:
@@ -282,6 +284,7 @@ class D3rlpySAC:
         self.normalization = normalization
         self.buffer = to_d3rlpy_buffer(dataset)
         _normalise_d3rlpy_rewards(self.buffer, data["rewards"], normalization)
+        self.table = TransitionTable(self.buffer)
         space = env.action_space
         scaler = (
             None
@@ -303,7 +306,7 @@ class D3rlpySAC:
     def update(self, n_steps: int) -> None:
         """Take ``n_steps`` gradient steps."""
         for _ in range(n_steps):
-            self.model.update(self.buffer.sample_transition_batch(self.batch_size))
+            self.model.update(self.table.sample_transition_batch(self.batch_size))
 
     def predict(self, obs: NDArray[Any]) -> NDArray[Any]:
         """Deterministic (mean) action, unscaled to the env's bounds by d3rlpy."""
@@ -326,8 +329,57 @@ class D3rlpySAC:
             "temperature_learned": self.model.impl.modules.temp_optim is not None,
             "buffer": "d3rlpy ReplayBuffer(InfiniteBuffer) from pps_explore.to_d3rlpy_buffer",
             "buffer_transitions": self.buffer.transition_count,
+            "batches": "ReplayBuffer.sample_transition_batch's draws and arrays, vectorised "
+            "(baselines.offline.TransitionTable)",
             "device": "cpu",
         }
+
+
+class TransitionTable:
+    """d3rlpy's ``ReplayBuffer.sample_transition_batch``, vectorised: the same batches.
+
+    d3rlpy 2.8 draws a batch as ``batch_size`` calls of ``np.random.randint(n)``, each
+    followed by a Python lookup of the episode and a ``Transition`` built by the buffer's
+    transition picker; then it stacks them. At batch 256 that loop costs ~4 ms per
+    update. This table applies the buffer's own picker once to every transition, stacked
+    as d3rlpy stacks a batch (``TransitionMiniBatch.from_transitions``), and a batch is
+    one ``np.random.randint(n, size=batch_size)`` (the same draws from NumPy's global
+    generator as the scalar calls) indexing those arrays: the same float32 values
+    (checked against d3rlpy's sampler by a test). ``transitions`` is left empty; d3rlpy
+    reads it only for returns-to-go, which SAC does not use.
+
+    Args:
+        buffer: A d3rlpy ``ReplayBuffer`` (its rewards final: normalise them first).
+    """
+
+    def __init__(self, buffer: Any) -> None:
+        """Stack every transition of ``buffer`` (see the class docstring)."""
+        from d3rlpy.dataset import TransitionMiniBatch
+
+        picker = buffer.transition_picker
+        self.size = int(buffer.transition_count)
+        self._all = TransitionMiniBatch.from_transitions(
+            [picker(*buffer.buffer[i]) for i in range(self.size)]
+        )
+        if not isinstance(self._all.observations, np.ndarray):
+            raise TypeError("TransitionTable needs array observations, not tuples")
+
+    def sample_transition_batch(self, batch_size: int) -> Any:
+        """A ``TransitionMiniBatch`` of ``batch_size`` transitions drawn uniformly."""
+        from d3rlpy.dataset import TransitionMiniBatch
+
+        idx = np.random.randint(self.size, size=batch_size)
+        a = self._all
+        return TransitionMiniBatch(
+            observations=a.observations[idx],
+            actions=a.actions[idx],
+            rewards=a.rewards[idx],
+            next_observations=a.next_observations[idx],
+            next_actions=a.next_actions[idx],
+            terminals=a.terminals[idx],
+            intervals=a.intervals[idx],
+            transitions=[],
+        )
 
 
 def _normalise_d3rlpy_rewards(

@@ -201,6 +201,39 @@ def test_sb3_buffer_holds_the_dataset(minari_root) -> None:
     assert batch.dones.sum() > 0
 
 
+def test_transition_table_draws_d3rlpys_batches(minari_root) -> None:
+    """The vectorised sampler gives d3rlpy's own batches, and so the same training."""
+    import torch
+
+    dataset = _synthetic("test/pendulum/table-v0")  # terminations and truncations
+    fields = ("observations", "actions", "rewards", "next_observations", "next_actions")
+    fields += ("terminals", "intervals")
+    learner = make_learner("d3rlpy-sac", dataset, seed=0, hidden=(8, 8))
+    seen_terminal = False
+    for _ in range(20):
+        state = np.random.get_state()
+        ours = learner.table.sample_transition_batch(16)
+        after = np.random.get_state()[1].copy()
+        np.random.set_state(state)
+        theirs = learner.buffer.sample_transition_batch(16)
+        np.testing.assert_array_equal(np.random.get_state()[1], after)  # same draws
+        for name in fields:
+            a, b = getattr(ours, name), getattr(theirs, name)
+            assert a.dtype == b.dtype == np.float32 and a.tobytes() == b.tobytes(), name
+        seen_terminal |= bool(theirs.terminals.any())
+    assert seen_terminal  # the zero next observation of a termination is covered
+
+    def trained(sampler: str) -> dict[str, torch.Tensor]:
+        model = make_learner("d3rlpy-sac", dataset, seed=1, hidden=(8, 8))
+        for _ in range(25):
+            model.model.update(getattr(model, sampler).sample_transition_batch(8))
+        return model.model.impl.modules.policy.state_dict()
+
+    with_d3rlpy, with_table = trained("buffer"), trained("table")
+    for key, value in with_d3rlpy.items():
+        assert torch.equal(value, with_table[key]), key
+
+
 def test_d3rlpy_scales_actions_to_the_env_bounds(minari_root) -> None:
     dataset = _synthetic("test/pendulum/mixed-v0")
     learner = make_learner("d3rlpy-sac", dataset, seed=0, hidden=(8, 8))
