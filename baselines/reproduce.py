@@ -1074,17 +1074,37 @@ def _median_iqr(values: Sequence[float]) -> tuple[float, float]:
     return statistics.median(ordered), q3 - q1
 
 
+FEW_SEEDS = 2
+"""Up to this many seeds a table cell lists each seed's value, not a quartile spread."""
+
+
+def _few_seeds_cell(values: Sequence[float]) -> str | None:
+    """A table cell of at most :data:`FEW_SEEDS` seeds, or ``None`` for more.
+
+    One seed has no spread to show, and the quartiles of two values would read as the
+    spread of a distribution: the cell reads ``value (1 seed)`` or ``median (2 seeds: a,
+    b)``, the values in ascending order.
+    """
+    if len(values) == 1:
+        return f"{values[0]:.1f} (1 seed)"
+    if len(values) <= FEW_SEEDS:
+        ordered = ", ".join(f"{v:.1f}" for v in sorted(values))
+        return f"{statistics.median(values):.1f} ({len(values)} seeds: {ordered})"
+    return None
+
+
 def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
     """``median (IQR)`` of one table cell, or ``-``; counts its seeds into ``seeds``.
 
-    A cell of one seed has no spread to show: it reads ``value (1 seed)``, not an IQR of 0.
+    Few seeds (:func:`_few_seeds_cell`) show their values instead of an IQR.
     """
     if not values:
         return "-"
-    med, iqr = _median_iqr(values)
     seeds.append(len(values))
-    if len(values) == 1:
-        return f"{med:.1f} (1 seed)"
+    few = _few_seeds_cell(values)
+    if few is not None:
+        return few
+    med, iqr = _median_iqr(values)
     return f"{med:.1f} ({iqr:.1f})"
 
 
@@ -1109,7 +1129,8 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
         f"# State-space coverage (%), preset `{preset.name}`",
         "",
         f"Median (IQR) over seeds of the coverage of each collector's {n_steps} "
-        "transitions, computed as in the paper (percentage of non-empty bins). The paper's "
+        "transitions, computed as in the paper (percentage of non-empty bins); a cell of "
+        f"up to {FEW_SEEDS} seeds lists their values instead of an IQR. The paper's "
         "Table 1 (median (IQR) of 10 seeds of 100,000 transitions) is beside ours; the bin "
         "count depends on the number of transitions, so other step counts are not directly "
         "comparable with it.",
@@ -1208,7 +1229,7 @@ listed follows them, never dropped."""
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """The final evaluation return of each (env, method): median (25-75 %) over seeds.
 
-    A cell of one seed reads ``value (1 seed)``.
+    Few seeds (:func:`_few_seeds_cell`) show their values instead of quartiles.
 
     "Final" is each seed's last evaluation: after the online budget for the direct
     methods, after the last offline update for the indirect ones.
@@ -1228,7 +1249,8 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
         "Median (25-75 %) over seeds of each seed's last evaluation return: DDPG and SAC "
         f"after their {preset.collect_steps:,} online steps (direct), SAC(D_DDPG), "
         f"SAC(D_SAC) and PPS after {preset.offline_steps:,} offline updates on the fixed "
-        "dataset (indirect). From `returns.csv`; the curves are in `learning_curves.png`.",
+        f"dataset (indirect); a cell of up to {FEW_SEEDS} seeds lists their values instead "
+        "of quartiles. From `returns.csv`; the curves are in `learning_curves.png`.",
         "",
         "| env | " + " | ".join(methods) + " |",
         "|" + "---|" * (len(methods) + 1),
@@ -1240,8 +1262,9 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             if not values:
                 cells.append("-")
                 continue
-            if len(values) == 1:  # no spread to show (as in coverage.md)
-                cells.append(f"{values[0]:.1f} (1 seed)")
+            few = _few_seeds_cell(values)
+            if few is not None:  # as in coverage.md
+                cells.append(few)
                 continue
             q1, q3 = statistics.quantiles(values, n=4, method="inclusive")[::2]
             cells.append(f"{statistics.median(values):.1f} ({q1:.1f} to {q3:.1f})")

@@ -354,6 +354,32 @@ def test_coverage_table_cells_median_iqr_and_one_seed():
     assert cells[-1] == "1/5"
 
 
+@pytest.mark.parametrize(
+    ("values", "cell"),
+    [
+        ([310.52], "310.5 (1 seed)"),
+        ([310.5, 174.0], "242.2 (2 seeds: 174.0, 310.5)"),
+        ([3.0, 1.0, 2.0], "2.0 (1.5 to 2.5)"),  # numpy: 1.5, 2.0, 2.5
+        ([4.0, 1.0, 2.0, 3.0], "2.5 (1.8 to 3.2)"),  # numpy: 1.75, 2.5, 3.25
+    ],
+)
+def test_returns_table_lists_few_seeds_and_gives_quartiles_of_more(values, cell):
+    """Two seeds are listed, not given quartiles that would read as a spread; more are not."""
+    import numpy as np
+
+    rows = [
+        {"env": "DoubleIntegrator", "method": "PPS", "seed": seed, "step": step, "mean_return": r}
+        for seed, value in enumerate(values)
+        for step, r in ((0, -1.0), (200_000, value))
+    ]
+    md = reproduce.returns_markdown(rows, PRESETS["paper"])
+    row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
+    assert row == f"| 1D Double Integrator | {cell} |"
+    if len(values) > reproduce.FEW_SEEDS:  # the quartiles against numpy's
+        q25, q50, q75 = np.percentile(values, [25, 50, 75])
+        assert cell == f"{q50:.1f} ({q25:.1f} to {q75:.1f})"
+
+
 def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path):
     out = tmp_path / "out"
     result = _run(out, "--collectors", "ddpg-sb2", "--workers", "1")
