@@ -171,6 +171,33 @@ def _step(value: Any) -> int:
 # ----------------------------------------------------------------- learning curves
 
 
+def legend_labels(rows: Iterable[Mapping[str, Any]], methods: Sequence[str]) -> list[str]:
+    """Legend labels of ``methods``, with their seed counts where the methods differ.
+
+    A figure whose methods have different numbers of seeds (the paper grid while it
+    runs: PPS at two seeds, DDPG at one) says so in each label, ``PPS (ours), 2 seeds``;
+    a count that differs between envs reads ``1-2 seeds``. Methods with one common
+    count keep their plain labels.
+
+    Args:
+        rows: ``returns.csv`` rows (``env``, ``method``, ``seed``).
+        methods: The methods, in legend order.
+    """
+    seeds: dict[str, dict[str, set[str]]] = {}
+    for r in rows:
+        seeds.setdefault(str(r["method"]), {}).setdefault(str(r["env"]), set()).add(str(r["seed"]))
+    counts = {m: sorted({len(s) for s in seeds.get(m, {}).values()}) for m in methods}
+    labels = [METHOD_LABELS.get(m, m) for m in methods]
+    if len({tuple(c) for c in counts.values()}) <= 1:
+        return labels
+    out = []
+    for m, label in zip(methods, labels, strict=True):
+        c = counts[m]
+        n = "?" if not c else str(c[0]) if len(c) == 1 else f"{c[0]}-{c[-1]}"
+        out.append(f"{label}, {n} seed{'' if n == '1' else 's'}")
+    return out
+
+
 def summarise_curves(
     rows: Iterable[Mapping[str, Any]], *, env: str | None = None
 ) -> dict[str, Curve]:
@@ -337,7 +364,7 @@ def plot_learning_curves(
         Line2D([], [], color=colors[m], ls="--" if kinds.get(m) == "direct" else "-", lw=1.6)
         for m in _ordered(seen, METHOD_ORDER)
     ]
-    labels = [METHOD_LABELS.get(m, m) for m in _ordered(seen, METHOD_ORDER)]
+    labels = legend_labels(rows, _ordered(seen, METHOD_ORDER))
     note = "median over seeds, shaded: 25-75 %; dashed: direct (online)"
     if budget_drawn:
         note += ", stopping at their interaction budget (dotted line)"

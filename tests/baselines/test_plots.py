@@ -16,6 +16,7 @@ from matplotlib.image import imread
 from baselines.plots import (
     coverage_figsize,
     learning_curves_figsize,
+    legend_labels,
     main,
     plot_coverage_heatmap,
     plot_learning_curves,
@@ -182,6 +183,26 @@ def test_plot_learning_curves_missing_methods_and_four_envs(tmp_path):
     rows += [{**r, "env": "MountainCar-cont"} for r in rows if r["method"] == "PPS"]
     path = _write_csv(tmp_path / "r.csv", RETURNS_FIELDS, rows)
     _check_png(plot_learning_curves(path, tmp_path / "c.png", dpi=DPI, title="t"), (8.4, 7.4))
+
+
+def test_legend_labels_give_seed_counts_only_where_methods_differ():
+    def rows(counts):  # {method: {env: n_seeds}}, two steps per seed
+        return [
+            {"env": env, "method": m, "seed": seed, "step": step}
+            for m, by_env in counts.items()
+            for env, n in by_env.items()
+            for seed in range(n)
+            for step in (0, 100)
+        ]
+
+    same = rows({"DDPG": {"a": 3, "b": 3}, "PPS": {"a": 3, "b": 3}})
+    assert legend_labels(same, ["DDPG", "PPS"]) == ["DDPG", "PPS (ours)"]
+    mixed = rows({"DDPG": {"a": 1, "b": 1}, "PPS": {"a": 2, "b": 1}, "SAC": {"a": 2, "b": 2}})
+    assert legend_labels(mixed, ["DDPG", "SAC", "PPS"]) == [
+        "DDPG, 1 seed",
+        "SAC, 2 seeds",
+        "PPS (ours), 1-2 seeds",
+    ]
 
 
 def test_plot_learning_curves_bad_input(tmp_path):
