@@ -32,12 +32,12 @@ Presets (:data:`PRESETS`; ``--describe`` prints them with their estimated cost):
   256x256 SAC, 400x300 DDPG); offline ``d3rlpy-sac`` (256x256, tanh, batch 256, entropy
   0.1) for 2*10^5 updates on each dataset; direct DDPG/SAC curves over their 10^5 online
   steps; evaluation every 5,000 steps, 1 episode; coverage of every dataset. 80 SB3 cells
-  (~45 min each), 120 offline cells (~67 min each), 40 PPS cells: about 11,700
-  worker-minutes (~195 worker-hours: ~4 days with 2 workers, ~12 h with 16).
+  (~45 min each), 120 offline cells (~42 min each), 40 PPS cells: about 8,650
+  worker-minutes (~144 worker-hours: ~3 days with 2 workers, ~9 h with 16).
 - ``quick``: under 2 hours here with ``--workers 2``. All 4 envs, seeds 0-2, 10^4
   collected transitions, 5,000 offline updates (``d3rlpy-sac`` at the paper's network
   size), evaluation every 1,000 steps, 1 episode. 24 SB3 cells (~4.7 min each), 36
-  offline cells (~1.9 min each), 12 PPS cells: about 182 worker-minutes, ~91 minutes
+  offline cells (~1.2 min each), 12 PPS cells: about 160 worker-minutes, ~80 minutes
   with 2 workers.
 - ``smoke``: minutes (the test runs it). DoubleIntegrator, seed 0, 300 collected
   transitions, 200 offline updates, evaluation every 100 steps, tiny 16x16 networks (SB3
@@ -45,11 +45,14 @@ Presets (:data:`PRESETS`; ``--describe`` prints them with their estimated cost):
   workers, most of it process start-up and imports.
 
 The estimates (:func:`estimate`) use what was measured on this 2-core machine: SB3
-collectors ~37.5 env steps/s (one gradient step per env step), offline learners ~50
-updates/s at 256x256 and batch 256, PPS ~4,000 steps/s, an evaluation step costs the env
-step plus ~0.4 ms for the policy, and each cell ~10 s of set-up (loading, dataset write).
-The suggested quick preset of 10^4 collected steps *and* 10^4 offline updates would cost
-~243 worker-minutes (over the 200 budget), so quick trains 5,000 offline updates.
+collectors ~37.5 env steps/s (one gradient step per env step), offline learners ~80
+updates/s at 256x256 and batch 256 (83-87 measured in paper-scale cells, two at a time),
+PPS ~4,000 steps/s, an evaluation step costs the env step plus ~0.4 ms for the policy,
+and each cell ~10 s of set-up (loading, dataset write). When the quick preset was set,
+offline learners ran ~50 updates/s (d3rlpy's own batch sampler, before
+:class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
+*and* 10^4 offline updates would have cost ~243 worker-minutes, over the 200 budget; so
+quick trains 5,000 offline updates, and its committed results are of that setting.
 
 Why one evaluation episode: the paper envs start every episode in one fixed state, and
 the evaluated policy is deterministic (SB3 ``predict(deterministic=True)``, d3rlpy's
@@ -225,7 +228,7 @@ RETURNS_FIELDS = (
 
 # Measured on this 2-core machine (see the module docstring); only for estimates and order.
 SB3_STEPS_PER_S = 37.5
-OFFLINE_UPDATES_PER_S = 50.0
+OFFLINE_UPDATES_PER_S = 80.0
 PPS_STEPS_PER_S = 4000.0
 EVAL_POLICY_S = 4e-4
 ENV_STEP_S = {
