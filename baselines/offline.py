@@ -340,7 +340,7 @@ class TransitionTable:
 
     d3rlpy 2.8 draws a batch as ``batch_size`` calls of ``np.random.randint(n)``, each
     followed by a Python lookup of the episode and a ``Transition`` built by the buffer's
-    transition picker; then it stacks them. At batch 256 that loop costs ~4 ms per
+    transition picker; then it stacks them. At batch 256 that loop costs ~3.4 ms per
     update. This table applies the buffer's own picker once to every transition, stacked
     as d3rlpy stacks a batch (``TransitionMiniBatch.from_transitions``), and a batch is
     one ``np.random.randint(n, size=batch_size)`` (the same draws from NumPy's global
