@@ -114,17 +114,11 @@ def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
 
     name, _, sampler = learner.partition("/")
     model = make_learner(name, minari.load_dataset(dataset_id), seed=0)
-
-    def update(n: int) -> None:
-        if sampler == "buffer":
-            for _ in range(n):
-                model.model.update(model.buffer.sample_transition_batch(model.batch_size))
-        else:
-            model.update(n)
-
-    update(50)
+    if sampler == "buffer":
+        model.sampler = model.buffer  # the d3rlpy ReplayBuffer itself
+    model.update(50)
     start = time.perf_counter()
-    update(updates)
+    model.update(updates)
     return updates / (time.perf_counter() - start)
 
 

@@ -284,7 +284,8 @@ class D3rlpySAC:
         self.normalization = normalization
         self.buffer = to_d3rlpy_buffer(dataset)
         _normalise_d3rlpy_rewards(self.buffer, data["rewards"], normalization)
-        self.table = TransitionTable(self.buffer)
+        self.sampler: Any = TransitionTable(self.buffer)
+        """What ``update`` draws batches from (``sample_transition_batch``)."""
         space = env.action_space
         scaler = (
             None
@@ -306,7 +307,7 @@ class D3rlpySAC:
     def update(self, n_steps: int) -> None:
         """Take ``n_steps`` gradient steps."""
         for _ in range(n_steps):
-            self.model.update(self.table.sample_transition_batch(self.batch_size))
+            self.model.update(self.sampler.sample_transition_batch(self.batch_size))
 
     def predict(self, obs: NDArray[Any]) -> NDArray[Any]:
         """Deterministic (mean) action, unscaled to the env's bounds by d3rlpy."""

@@ -1068,13 +1068,10 @@ def _fmt(value: float | None, digits: int = 3) -> str:
     return "" if value is None else f"{value:.{digits}f}"
 
 
-def _median_iqr(values: Sequence[float]) -> tuple[float, float]:
-    """Median and interquartile range (linear interpolation, as ``numpy.percentile``)."""
-    ordered = sorted(values)
-    if len(ordered) == 1:
-        return ordered[0], 0.0
-    q1, _, q3 = statistics.quantiles(ordered, n=4, method="inclusive")
-    return statistics.median(ordered), q3 - q1
+def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
+    """25 %, median and 75 % of two or more values (linear, as ``numpy.percentile``)."""
+    q1, _, q3 = statistics.quantiles(values, n=4, method="inclusive")
+    return q1, statistics.median(values), q3
 
 
 FEW_SEEDS = 2
@@ -1107,8 +1104,8 @@ def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
     few = _few_seeds_cell(values)
     if few is not None:
         return few
-    med, iqr = _median_iqr(values)
-    return f"{med:.1f} ({iqr:.1f})"
+    q1, med, q3 = _quartiles(values)
+    return f"{med:.1f} ({q3 - q1:.1f})"
 
 
 def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> str:
@@ -1269,8 +1266,8 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             if few is not None:  # as in coverage.md
                 cells.append(few)
                 continue
-            q1, q3 = statistics.quantiles(values, n=4, method="inclusive")[::2]
-            cells.append(f"{statistics.median(values):.1f} ({q1:.1f} to {q3:.1f})")
+            q1, med, q3 = _quartiles(values)
+            cells.append(f"{med:.1f} ({q1:.1f} to {q3:.1f})")
         lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -212,7 +212,7 @@ def test_transition_table_draws_d3rlpys_batches(minari_root) -> None:
     seen_terminal = False
     for _ in range(20):
         state = np.random.get_state()
-        ours = learner.table.sample_transition_batch(16)
+        ours = learner.sampler.sample_transition_batch(16)
         after = np.random.get_state()[1].copy()
         np.random.set_state(state)
         theirs = learner.buffer.sample_transition_batch(16)
@@ -229,7 +229,7 @@ def test_transition_table_draws_d3rlpys_batches(minari_root) -> None:
             model.model.update(getattr(model, sampler).sample_transition_batch(8))
         return model.model.impl.modules.policy.state_dict()
 
-    with_d3rlpy, with_table = trained("buffer"), trained("table")
+    with_d3rlpy, with_table = trained("buffer"), trained("sampler")
     for key, value in with_d3rlpy.items():
         assert torch.equal(value, with_table[key]), key
 
