@@ -385,6 +385,40 @@ def plot_learning_curves(
 # -------------------------------------------------------------------------- coverage
 
 
+FEW_SEEDS = 2
+"""Up to this many seeds a table or heatmap cell lists each seed's value, not quartiles."""
+
+
+def few_seeds_label(values: Sequence[float], sep: str = " ") -> str | None:
+    """``value (1 seed)`` or ``median (2 seeds: a, b)``; ``None`` past :data:`FEW_SEEDS`.
+
+    One seed has no spread to show, and the quartiles of two values would read as the
+    spread of a distribution, so a cell of few seeds lists their values (ascending).
+
+    Args:
+        values: One cell's values, one per seed (at least one).
+        sep: What separates the median from the parenthesis (a newline in a heatmap).
+    """
+    if len(values) == 1:
+        return f"{values[0]:.1f}{sep}(1 seed)"
+    if len(values) <= FEW_SEEDS:
+        ordered = ", ".join(f"{v:.1f}" for v in sorted(values))
+        return f"{float(np.median(values)):.1f}{sep}({len(values)} seeds: {ordered})"
+    return None
+
+
+def _coverage_values(rows: Iterable[Mapping[str, Any]]) -> dict[str, dict[str, list[float]]]:
+    """``{env: {collector: [coverage of each row]}}`` (collectors lower-cased, blanks skipped)."""
+    values: dict[str, dict[str, list[float]]] = {}
+    for r in rows:
+        text = r["coverage"]
+        if isinstance(text, str) and not text.strip():
+            continue
+        env = values.setdefault(str(r["env"]), {})
+        env.setdefault(str(r["collector"]).lower(), []).append(float(text))
+    return values
+
+
 def summarise_coverage(
     rows: Iterable[Mapping[str, Any]],
 ) -> dict[str, dict[str, tuple[float, float, float, int]]]:
@@ -396,15 +430,8 @@ def summarise_coverage(
     Returns:
         ``{env: {collector: (median, q25, q75, n_seeds)}}`` (collectors lower-cased).
     """
-    values: dict[str, dict[str, list[float]]] = {}
-    for r in rows:
-        text = r["coverage"]
-        if isinstance(text, str) and not text.strip():
-            continue
-        env = values.setdefault(str(r["env"]), {})
-        env.setdefault(str(r["collector"]).lower(), []).append(float(text))
     out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
-    for env, by_collector in values.items():
+    for env, by_collector in _coverage_values(rows).items():
         out[env] = {}
         for collector, v in by_collector.items():
             q25, q75 = np.percentile(v, [25, 75])
@@ -435,9 +462,9 @@ def plot_coverage_heatmap(
     """Table 1 as a heatmap: median coverage (%) per env and collector, with the paper's.
 
     The left panel is this reproduction (cells: ``median`` and ``(IQR q25-q75)`` over
-    seeds), columns DDPG, SAC, PPS (then any other collector); the right panel holds
-    the paper's values for the same envs on the same 0-100 % color scale. Cells
-    without data are gray.
+    seeds, or each seed's value for up to :data:`FEW_SEEDS` seeds), columns DDPG, SAC,
+    PPS (then any other collector); the right panel holds the paper's values for the
+    same envs on the same 0-100 % color scale. Cells without data are gray.
 
     Args:
         coverage_csv: The runner's ``coverage.csv``.
@@ -462,6 +489,7 @@ def plot_coverage_heatmap(
     if not rows:
         raise ValueError(f"{coverage_csv}: no rows")
     stats = summarise_coverage(rows)
+    values = _coverage_values(rows)
     envs = _ordered_envs(rows)
     collectors = _ordered((str(r["collector"]).lower() for r in rows), COLLECTOR_ORDER)
     iqr = PAPER_COVERAGE_IQR if paper is None else None
@@ -501,9 +529,11 @@ def plot_coverage_heatmap(
                     ax.text(j, i, "n/a", ha="center", va="center", color="0.3", fontsize=9)
                     continue
                 if p == 0:
-                    med, q25, q75, n = stats[env][c]
-                    spread = "1 seed" if n == 1 else f"IQR {q25:.1f}-{q75:.1f}"
-                    label = f"{med:.1f}\n({spread})"
+                    med, q25, q75, _ = stats[env][c]
+                    label = (
+                        few_seeds_label(values[env][c], sep="\n")
+                        or f"{med:.1f}\n(IQR {q25:.1f}-{q75:.1f})"
+                    )
                 elif iqr is not None and not math.isnan(_lookup(iqr, env, c)):
                     label = f"{value:.1f}\n(IQR ±{_lookup(iqr, env, c):.1f})"
                 else:

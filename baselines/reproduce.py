@@ -122,6 +122,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
+from baselines.plots import FEW_SEEDS, few_seeds_label
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -1074,34 +1075,15 @@ def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
     return q1, statistics.median(values), q3
 
 
-FEW_SEEDS = 2
-"""Up to this many seeds a table cell lists each seed's value, not a quartile spread."""
-
-
-def _few_seeds_cell(values: Sequence[float]) -> str | None:
-    """A table cell of at most :data:`FEW_SEEDS` seeds, or ``None`` for more.
-
-    One seed has no spread to show, and the quartiles of two values would read as the
-    spread of a distribution: the cell reads ``value (1 seed)`` or ``median (2 seeds: a,
-    b)``, the values in ascending order.
-    """
-    if len(values) == 1:
-        return f"{values[0]:.1f} (1 seed)"
-    if len(values) <= FEW_SEEDS:
-        ordered = ", ".join(f"{v:.1f}" for v in sorted(values))
-        return f"{statistics.median(values):.1f} ({len(values)} seeds: {ordered})"
-    return None
-
-
 def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
     """``median (IQR)`` of one table cell, or ``-``; counts its seeds into ``seeds``.
 
-    Few seeds (:func:`_few_seeds_cell`) show their values instead of an IQR.
+    Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of an IQR.
     """
     if not values:
         return "-"
     seeds.append(len(values))
-    few = _few_seeds_cell(values)
+    few = few_seeds_label(values)
     if few is not None:
         return few
     q1, med, q3 = _quartiles(values)
@@ -1229,7 +1211,7 @@ listed follows them, never dropped."""
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """The final evaluation return of each (env, method): median (25-75 %) over seeds.
 
-    Few seeds (:func:`_few_seeds_cell`) show their values instead of quartiles.
+    Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of quartiles.
 
     "Final" is each seed's last evaluation: after the online budget for the direct
     methods, after the last offline update for the indirect ones.
@@ -1262,7 +1244,7 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             if not values:
                 cells.append("-")
                 continue
-            few = _few_seeds_cell(values)
+            few = few_seeds_label(values)
             if few is not None:  # as in coverage.md
                 cells.append(few)
                 continue

@@ -15,6 +15,7 @@ from matplotlib.image import imread
 
 from baselines.plots import (
     coverage_figsize,
+    few_seeds_label,
     learning_curves_figsize,
     legend_labels,
     main,
@@ -223,6 +224,41 @@ def test_plot_coverage_heatmap(coverage_csv, tmp_path):
     _check_png(own, coverage_figsize(2, 3, True))
     alone = plot_coverage_heatmap(coverage_csv, tmp_path / "cov3.png", paper={}, dpi=DPI)
     _check_png(alone, coverage_figsize(2, 3, False))
+
+
+def test_few_seeds_label():
+    assert few_seeds_label([3.14159]) == "3.1 (1 seed)"
+    assert few_seeds_label([5.0, 2.0], sep="\n") == "3.5\n(2 seeds: 2.0, 5.0)"
+    assert few_seeds_label([1.0, 2.0, 3.0]) is None  # quartiles from here on
+
+
+def test_coverage_heatmap_cells_show_seed_values_or_quartiles(tmp_path, monkeypatch):
+    """Each cell's text: the one value, both values, or median and IQR of three or more."""
+    from matplotlib.axes import Axes
+
+    values = {"ddpg": [40.0], "sac": [10.0, 30.0], "pps": [50.0, 70.0, 60.0, 90.0]}
+    rows = [
+        {"env": "DoubleIntegrator", "collector": c, "seed": seed, "steps": 300,
+         "coverage": repr(v), "episodes": 1, "wall_s": 1.0, "dataset_id": ""}
+        for c, vs in values.items()
+        for seed, v in enumerate(vs)
+    ]  # fmt: skip
+    texts: list[str] = []
+    original = Axes.text
+
+    def record(self, x, y, s, *args, **kwargs):
+        texts.append(s)
+        return original(self, x, y, s, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "text", record)
+    csv_path = _write_csv(tmp_path / "coverage.csv", COVERAGE_FIELDS, rows)
+    plot_coverage_heatmap(csv_path, tmp_path / "cov.png", paper={}, dpi=DPI)
+    q25, q75 = np.percentile(values["pps"], [25, 75])
+    assert texts == [
+        "40.0\n(1 seed)",
+        "20.0\n(2 seeds: 10.0, 30.0)",
+        f"65.0\n(IQR {q25:.1f}-{q75:.1f})",
+    ]
 
 
 def test_split_wrapped_cuts_at_the_wrap():
