@@ -63,19 +63,21 @@ PlanarArm 26.585..., Acrobot-cont 0.0, MountainCar-cont -0.4654...).
 
 Resuming: every cell's output is written atomically (temporary file, then
 ``os.replace``), and a cell is finished when its file exists (collect: its JSON and, for
-``ddpg``/``sac``, its direct curve; offline: its curve CSV). A rerun skips finished cells
-("N of M cells already finished, skipped"). Progress: each stage prints its cell count
-and estimated wall time (:func:`schedule_seconds` of the rates below), each cell a line
-when it starts (with its estimate) and one when it is done (with its wall time). A
-collect cell that runs always replaces its dataset (``overwrite=True``), so a
-half-finished earlier attempt does not block it. An offline cell whose dataset is not
-in the local Minari root (a fresh machine: datasets live in ``MINARI_DATASETS_PATH``,
-not in the repository) or has another size re-runs its collect cell first. That gives
-the same dataset: collection is deterministic for a seed (PPS is bit-deterministic; SB3
-on the CPU with one torch thread is deterministic, as the collect tests check).
-``<out>/preset.json`` records the configuration; an out dir that holds another
-configuration of the preset is refused (``--envs``/``--seeds`` may differ: they only add
-cells).
+``ddpg``/``sac``, its direct curve; offline: its curve CSV). A rerun skips finished
+cells ("N of M cells already finished, skipped"); ``--describe`` with ``--preset`` (and
+the same ``--envs``, ``--seeds``, ``--collectors``, ``--stage``) says beforehand what is
+finished and what the rest would cost (:func:`describe_progress`). Progress: each stage
+prints its cell count and estimated wall time (:func:`schedule_seconds` of the rates
+below), each cell a line when it starts (with its estimate) and one when it is done
+(with its wall time). A collect cell that runs always replaces its dataset
+(``overwrite=True``), so a half-finished earlier attempt does not block it. An offline
+cell whose dataset is not in the local Minari root (a fresh machine: datasets live in
+``MINARI_DATASETS_PATH``, not in the repository) or has another size re-runs its collect
+cell first. That gives the same dataset: collection is deterministic for a seed (PPS is
+bit-deterministic; SB3 on the CPU with one torch thread is deterministic, as the collect
+tests check). ``<out>/preset.json`` records the configuration; an out dir that holds
+another configuration of the preset is refused (``--envs``/``--seeds`` may differ: they
+only add cells).
 
 Executors: ``local`` runs the cells in a ``ProcessPoolExecutor`` (spawn context; each
 worker sets ``torch.set_num_threads(1)`` and OMP/MKL/OpenBLAS to one thread). ``ray`` runs
@@ -137,6 +139,7 @@ __all__ = [
     "Preset",
     "build_parser",
     "collect_cells",
+    "describe_progress",
     "estimate",
     "main",
     "offline_cells",
@@ -539,6 +542,72 @@ def describe(preset: Preset) -> str:
     lines.append(
         f"  estimate             ~{est.worker_minutes:,.0f} worker-minutes "
         f"(~{est.wall_minutes(2):,.0f} min with 2 workers)"
+    )
+    return "\n".join(lines)
+
+
+def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> str:
+    """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
+
+    Per stage: the cells already finished and those to run, with their estimated
+    worker-minutes; for the offline stage also the datasets that are not in the local
+    Minari root, which it re-collects first (collection is deterministic). The wall time
+    is :func:`schedule_seconds` of each stage on ``workers``, the stages one after the
+    other, as :func:`main` runs them. Reads ``out`` and the Minari root; writes nothing.
+
+    Args:
+        preset: The preset with the grid's axes as selected (``--envs`` etc.).
+        out: The results directory.
+        stage: ``collect``, ``offline`` or ``all``.
+        workers: Cells at once.
+    """
+    lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
+    old = _read_json(out / "preset.json")
+    if old is not None and old != preset.config():
+        config = preset.config()
+        keys = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+        return "\n".join(
+            [*lines, f"  holds results of another configuration ({', '.join(keys)} differ)"]
+        )
+    stages: list[tuple[str, list[Cell], list[Cell]]] = []
+    collect_todo: list[Cell] = []
+    if stage in ("collect", "all"):
+        cells = collect_cells(preset)
+        collect_todo = [c for c in cells if not is_finished(out, c)]
+        stages.append(("collect", cells, collect_todo))
+    if stage in ("offline", "all"):
+        cells = offline_cells(preset)
+        todo = [c for c in cells if not is_finished(out, c)]
+        needed = _dedupe([c.collect_cell() for c in todo])
+        recollect = [
+            c
+            for c in needed
+            if c not in collect_todo
+            and not _dataset_ready(
+                dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps
+            )
+        ]
+        stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
+    total_s = wall_s = 0.0
+    for name, cells, todo in stages:
+        seconds = [cell_seconds(preset, c) for c in todo]
+        total_s += sum(seconds)
+        wall_s += schedule_seconds(seconds, workers)
+        if name == "re-collect":
+            if todo:
+                lines.append(
+                    f"  {name:12s} {len(todo)} dataset{'s' * (len(todo) != 1)} not in the "
+                    "local Minari root, "
+                    f"collected again first (~{sum(seconds) / 60:,.0f} worker-minutes)"
+                )
+            continue
+        lines.append(
+            f"  {name:12s} {len(cells) - len(todo)} of {len(cells)} cells finished, "
+            f"{len(todo)} to run (~{sum(seconds) / 60:,.0f} worker-minutes)"
+        )
+    lines.append(
+        f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
+        f"{_minutes(wall_s)} with {workers} workers"
     )
     return "\n".join(lines)
 
@@ -1357,7 +1426,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--preset", choices=list(PRESETS), help="grid configuration")
     parser.add_argument(
-        "--describe", action="store_true", help="print the preset(s) and their cost, then exit"
+        "--describe",
+        action="store_true",
+        help="print the preset(s) and their cost, then exit; with --preset, also what is "
+        "finished in the out dir and what the selected cells still cost",
     )
     parser.add_argument("--executor", choices=EXECUTORS, default="local")
     parser.add_argument(
@@ -1467,9 +1539,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command (see the module docstring); returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.describe:
-        names = [args.preset] if args.preset else list(PRESETS)
-        print("\n\n".join(describe(PRESETS[n]) for n in names))
+    if args.describe and args.preset is None:
+        print("\n\n".join(describe(p) for p in PRESETS.values()))
         return 0
     if args.preset is None:
         parser.error("the following arguments are required: --preset")
@@ -1486,6 +1557,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     collectors = _dedupe(args.collectors) if args.collectors else preset.collectors
     preset = dataclasses.replace(preset, envs=envs, seeds=seeds, collectors=collectors)
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
+    if args.describe:
+        workers = args.workers or os.cpu_count() or 1
+        print(describe(preset) + "\n\n" + describe_progress(preset, out, args.stage, workers))
+        return 0
     _check_out_dir(out, preset)
 
     started_at, t_start = _now(), time.perf_counter()

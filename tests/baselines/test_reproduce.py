@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import subprocess
@@ -225,6 +226,74 @@ def test_describe_and_estimates(capsys):
     assert paper.eval_episodes == 1 and paper.collector_net is None
     assert paper.offline_hidden == (256, 256) and paper.learners == ("d3rlpy-sac",)
     assert set(paper.envs) == set(reproduce.ENVS)
+
+
+def _finish(out: Path, cell: Cell) -> None:
+    """The files that make ``cell`` finished (:func:`reproduce.is_finished`)."""
+    paths = (
+        [reproduce.offline_curve_path(out, cell)]
+        if cell.stage == "offline"
+        else [reproduce.collect_json_path(out, cell), reproduce.direct_curve_path(out, cell)]
+    )
+    for path in paths:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("{}")
+
+
+def test_describe_progress_counts_finished_cells_and_missing_datasets(
+    tmp_path, monkeypatch, capsys
+):
+    """Finished cells, the rest's cost, and the datasets the offline stage re-collects."""
+    preset = dataclasses.replace(SMOKE, seeds=(0, 1), collectors=("pps", "sac"))
+    out = tmp_path / "out"
+    collect = reproduce.collect_cells(preset)
+    offline = reproduce.offline_cells(preset)
+    for cell in collect[:3]:  # pps-s0, pps-s1, sac-s0
+        _finish(out, cell)
+    _finish(out, offline[0])  # pps-s0
+    (out / "preset.json").write_text(json.dumps(preset.config()))
+    ready = {reproduce.dataset_id(preset, "DoubleIntegrator", "pps", 1)}
+    monkeypatch.setattr(reproduce, "_dataset_ready", lambda ds_id, steps: ds_id in ready)
+    secs = {c: reproduce.cell_seconds(preset, c) for c in collect + offline}
+
+    def minutes(cells):
+        return f"~{sum(secs[c] for c in cells) / 60:,.0f} worker-minutes"
+
+    text = reproduce.describe_progress(preset, out, "all", 2)
+    # sac-s1 is collected by the collect stage; sac-s0 is finished but not in the root
+    assert text.splitlines()[1:] == [
+        f"  collect      3 of 4 cells finished, 1 to run ({minutes(collect[3:])})",
+        "  re-collect   1 dataset not in the local Minari root, collected again first "
+        f"({minutes(collect[2:3])})",
+        f"  offline      1 of 4 cells finished, 3 to run ({minutes(offline[1:])})",
+        f"  remaining    {minutes(collect[2:] + offline[1:])}, "
+        + reproduce._minutes(
+            secs[collect[3]]
+            + secs[collect[2]]
+            + schedule_seconds([secs[c] for c in offline[1:]], 2)
+        )
+        + " with 2 workers",
+    ]
+    # the offline stage alone collects sac-s1 too
+    text = reproduce.describe_progress(preset, out, "offline", 2)
+    assert "  re-collect   2 datasets not in the local Minari root" in text
+    assert "collect      " not in text.replace("re-collect", "")
+    # through the CLI, with the selection's axes; nothing is written
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    argv = ["--preset", "smoke", "--describe", "--out-dir", str(out), "--seeds", "0", "1"]
+    argv += ["--collectors", "pps", "sac", "--workers", "2", "--stage", "collect"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "preset smoke:" in printed and "collect_sb3          2 cells" in printed
+    assert "  collect      3 of 4 cells finished, 1 to run" in printed
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+    assert not (tmp_path / "new").exists()
+    main(["--preset", "smoke", "--describe", "--out-dir", str(tmp_path / "new")])
+    assert not (tmp_path / "new").exists()
+    # another configuration's out dir
+    (out / "preset.json").write_text(json.dumps({**preset.config(), "offline_steps": 1}))
+    text = reproduce.describe_progress(preset, out, "all", 2)
+    assert "holds results of another configuration (offline_steps differ)" in text
 
 
 class _FakeExecutor:
