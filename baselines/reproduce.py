@@ -32,27 +32,30 @@ Presets (:data:`PRESETS`; ``--describe`` prints them with their estimated cost):
   256x256 SAC, 400x300 DDPG); offline ``d3rlpy-sac`` (256x256, tanh, batch 256, entropy
   0.1) for 2*10^5 updates on each dataset; direct DDPG/SAC curves over their 10^5 online
   steps; evaluation every 5,000 steps, 1 episode; coverage of every dataset. 80 SB3 cells
-  (~45 min each), 120 offline cells (~42 min each), 40 PPS cells: about 8,650
-  worker-minutes (~144 worker-hours: ~3 days with 2 workers, ~9 h with 16).
+  (~24 min each), 120 offline cells (~42 min each), 40 PPS cells: about 7,000
+  worker-minutes (~117 worker-hours: ~2.4 days with 2 workers, ~7.3 h with 16).
 - ``quick``: under 2 hours here with ``--workers 2``. All 4 envs, seeds 0-2, 10^4
   collected transitions, 5,000 offline updates (``d3rlpy-sac`` at the paper's network
-  size), evaluation every 1,000 steps, 1 episode. 24 SB3 cells (~4.7 min each), 36
-  offline cells (~1.2 min each), 12 PPS cells: about 160 worker-minutes, ~80 minutes
-  with 2 workers.
+  size), evaluation every 1,000 steps, 1 episode. 24 SB3 cells (~2.6 min each), 36
+  offline cells (~1.2 min each), 12 PPS cells: about 110 worker-minutes, ~55 minutes
+  with 2 workers (it ran 59.8 minutes, sharing the machine with a test run for part of
+  the time).
 - ``smoke``: minutes (the test runs it). DoubleIntegrator, seed 0, 300 collected
   transitions, 200 offline updates, evaluation every 100 steps, tiny 16x16 networks (SB3
   batch 32, ``learning_starts`` 50; offline batch 32). Measured here: ~30 s with 2
   workers, most of it process start-up and imports.
 
 The estimates (:func:`estimate`) use what was measured on this 2-core machine: SB3
-collectors ~37.5 env steps/s (one gradient step per env step), offline learners ~80
-updates/s at 256x256 and batch 256 (83-87 measured in paper-scale cells, two at a time),
-PPS ~4,000 steps/s, an evaluation step costs the env step plus ~0.4 ms for the policy,
-and each cell ~10 s of set-up (loading, dataset write). When the quick preset was set,
-offline learners ran ~50 updates/s (d3rlpy's own batch sampler, before
-:class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
-*and* 10^4 offline updates would have cost ~243 worker-minutes, over the 200 budget; so
-quick trains 5,000 offline updates, and its committed results are of that setting.
+collectors ~70 env steps/s (one gradient step per env step; 63.7-76.6 in the quick
+preset's 24 cells, 68.1 and 72.6 in two paper-scale cells, with set-up and evaluations,
+two at a time), offline learners ~80 updates/s at 256x256 and batch 256 (83-87 measured
+in paper-scale cells, two at a time), PPS ~4,000 steps/s, an evaluation step costs the
+env step plus ~0.4 ms for the policy, and each cell ~10 s of set-up (loading, dataset
+write). When the quick preset was set, offline learners ran ~50 updates/s (d3rlpy's own
+batch sampler, before :class:`baselines.offline.TransitionTable`), and the suggested
+10^4 collected steps *and* 10^4 offline updates would have cost ~243 worker-minutes,
+over the 200 budget; so quick trains 5,000 offline updates, and its committed results
+are of that setting.
 
 Why one evaluation episode: the paper envs start every episode in one fixed state, and
 the evaluated policy is deterministic (SB3 ``predict(deterministic=True)``, d3rlpy's
@@ -231,7 +234,7 @@ RETURNS_FIELDS = (
 )
 
 # Measured on this 2-core machine (see the module docstring); only for estimates and order.
-SB3_STEPS_PER_S = 37.5
+SB3_STEPS_PER_S = 70.0  # 37.5 until 2026-12-15: paper cells under an unrecorded load
 OFFLINE_UPDATES_PER_S = 80.0
 PPS_STEPS_PER_S = 4000.0
 EVAL_POLICY_S = 4e-4
