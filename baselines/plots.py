@@ -305,10 +305,12 @@ def plot_learning_curves(
 
     One panel per env (a row, or 2x2 for four envs); x: learning steps, y: evaluation
     return. Per method the median over seeds is a line and the 25-75 % range a shaded
-    band (:func:`summarise_curves`); direct methods (online DDPG, SAC) are dashed,
-    indirect ones (SAC(D_DDPG), SAC(D_SAC), PPS, from a fixed buffer) solid, each
-    method in the same color in every panel. A dotted vertical line marks the
-    largest step of the direct curves: their online interaction budget, where they
+    band (:func:`summarise_curves`); a method of two to :data:`FEW_SEEDS` seeds in a
+    panel gets a thinner line per seed instead, as the tables list their values (the
+    median of two curves is a curve neither seed follows); direct methods (online DDPG,
+    SAC) are dashed, indirect ones (SAC(D_DDPG), SAC(D_SAC), PPS, from a fixed buffer)
+    solid, each method in the same color in every panel. A dotted vertical line marks
+    the largest step of the direct curves: their online interaction budget, where they
     stop (the paper's center line).
 
     Args:
@@ -337,15 +339,24 @@ def plot_learning_curves(
     fig = Figure(figsize=learning_curves_figsize(len(envs)), dpi=dpi, layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
     seen: list[str] = []
-    budget_drawn = False
+    budget_drawn = few_drawn = False
     for k, env in enumerate(envs):
         ax = axes[k // ncols][k % ncols]
         env_rows = [r for r in rows if r["env"] == env]
         for method, (steps, med, q25, q75) in summarise_curves(env_rows).items():
             style = "--" if kinds.get(method) == "direct" else "-"
             color = colors[method]
-            ax.plot(steps, med, style, color=color, lw=1.6, marker="o" if len(steps) == 1 else None)
-            ax.fill_between(steps, q25, q75, color=color, alpha=0.2, lw=0)
+            seeds = sorted({str(r["seed"]) for r in env_rows if r["method"] == method})
+            if 1 < len(seeds) <= FEW_SEEDS:  # each seed's curve: no median of two
+                for seed in seeds:
+                    mine = [r for r in env_rows if r["method"] == method and str(r["seed"]) == seed]
+                    s_steps, s_med, _, _ = summarise_curves(mine)[method]
+                    ax.plot(s_steps, s_med, style, color=color, lw=1.1)
+                few_drawn = True
+            else:
+                marker = "o" if len(steps) == 1 else None
+                ax.plot(steps, med, style, color=color, lw=1.6, marker=marker)
+                ax.fill_between(steps, q25, q75, color=color, alpha=0.2, lw=0)
             if method not in seen:
                 seen.append(method)
         direct_steps = [_step(r["step"]) for r in env_rows if kinds.get(r["method"]) == "direct"]
@@ -365,7 +376,10 @@ def plot_learning_curves(
         for m in _ordered(seen, METHOD_ORDER)
     ]
     labels = legend_labels(rows, _ordered(seen, METHOD_ORDER))
-    note = "median over seeds, shaded: 25-75 %; dashed: direct (online)"
+    note = "median over seeds, shaded: 25-75 %"
+    if few_drawn:
+        note += f" (up to {FEW_SEEDS} seeds: a line per seed)"
+    note += "; dashed: direct (online)"
     if budget_drawn:
         note += ", stopping at their interaction budget (dotted line)"
     note += "; solid: indirect (fixed buffer)"

@@ -186,6 +186,38 @@ def test_plot_learning_curves_missing_methods_and_four_envs(tmp_path):
     _check_png(plot_learning_curves(path, tmp_path / "c.png", dpi=DPI, title="t"), (8.4, 7.4))
 
 
+def test_learning_curves_draw_each_seed_of_a_two_seed_method(tmp_path, monkeypatch):
+    """Two seeds: a line per seed and no band; three: the median line and the IQR band."""
+    from matplotlib.axes import Axes
+
+    curves = {"DDPG": [[0.0, 1.0], [10.0, 200.0]], "PPS": [[0.0, 5.0], [1.0, 6.0], [2.0, 9.0]]}
+    rows = [
+        {"env": "DoubleIntegrator", "method": m, "kind": "direct" if m == "DDPG" else
+         "indirect", "learner": "", "dataset_collector": "", "seed": seed, "step": step,
+         "mean_return": value, "returns": ""}
+        for m, by_seed in curves.items()
+        for seed, values in enumerate(by_seed)
+        for step, value in zip((0, 100), values, strict=True)
+    ]  # fmt: skip
+    lines, bands = [], []
+    plot, fill = Axes.plot, Axes.fill_between
+
+    def record_plot(self, x, y, *args, **kwargs):
+        lines.append(list(y))
+        return plot(self, x, y, *args, **kwargs)
+
+    def record_fill(self, x, low, high, **kwargs):
+        bands.append((list(low), list(high)))
+        return fill(self, x, low, high, **kwargs)
+
+    monkeypatch.setattr(Axes, "plot", record_plot)
+    monkeypatch.setattr(Axes, "fill_between", record_fill)
+    path = _write_csv(tmp_path / "r.csv", RETURNS_FIELDS, rows)
+    plot_learning_curves(path, tmp_path / "c.png", dpi=DPI)
+    assert lines == [[0.0, 1.0], [10.0, 200.0], [1.0, 6.0]]  # DDPG's two seeds, PPS's median
+    assert bands == [([0.5, 5.5], [1.5, 7.5])]  # PPS only: np.percentile of three seeds
+
+
 def test_legend_labels_give_seed_counts_only_where_methods_differ():
     def rows(counts):  # {method: {env: n_seeds}}, two steps per seed
         return [
