@@ -346,11 +346,15 @@ def plot_learning_curves(
         for method, (steps, med, q25, q75) in summarise_curves(env_rows).items():
             style = "--" if kinds.get(method) == "direct" else "-"
             color = colors[method]
-            seeds = sorted({str(r["seed"]) for r in env_rows if r["method"] == method})
-            if 1 < len(seeds) <= FEW_SEEDS:  # each seed's curve: no median of two
-                for seed in seeds:
-                    mine = [r for r in env_rows if r["method"] == method and str(r["seed"]) == seed]
-                    s_steps, s_med, _, _ = summarise_curves(mine)[method]
+            mine = [r for r in env_rows if r["method"] == method]
+            per_seed = [  # a seed of only empty or NaN returns has no curve
+                curve
+                for seed in sorted({str(r["seed"]) for r in mine})
+                if (curve := summarise_curves([r for r in mine if str(r["seed"]) == seed]))
+            ]
+            if 1 < len(per_seed) <= FEW_SEEDS:  # each seed's curve: no median of two
+                for curve in per_seed:
+                    s_steps, s_med, _, _ = curve[method]
                     ax.plot(s_steps, s_med, style, color=color, lw=1.1)
                 few_drawn = True
             else:

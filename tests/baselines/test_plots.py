@@ -190,7 +190,11 @@ def test_learning_curves_draw_each_seed_of_a_two_seed_method(tmp_path, monkeypat
     """Two seeds: a line per seed and no band; three: the median line and the IQR band."""
     from matplotlib.axes import Axes
 
-    curves = {"DDPG": [[0.0, 1.0], [10.0, 200.0]], "PPS": [[0.0, 5.0], [1.0, 6.0], [2.0, 9.0]]}
+    nan = float("nan")  # DDPG's third seed has no returns: two seeds to draw
+    curves = {
+        "DDPG": [[0.0, 1.0], [10.0, 200.0], [nan, nan]],
+        "PPS": [[0.0, 5.0], [1.0, 6.0], [2.0, 9.0]],
+    }
     rows = [
         {"env": "DoubleIntegrator", "method": m, "kind": "direct" if m == "DDPG" else
          "indirect", "learner": "", "dataset_collector": "", "seed": seed, "step": step,
