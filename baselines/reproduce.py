@@ -566,9 +566,8 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
     old = _read_json(out / "preset.json")
-    if old is not None and old != preset.config():
-        config = preset.config()
-        keys = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+    keys = [] if old is None else _config_differences(old, preset)
+    if keys:
         return "\n".join(
             [*lines, f"  holds results of another configuration ({', '.join(keys)} differ)"]
         )
@@ -581,15 +580,10 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
     if stage in ("offline", "all"):
         cells = offline_cells(preset)
         todo = [c for c in cells if not is_finished(out, c)]
-        needed = _dedupe([c.collect_cell() for c in todo])
-        recollect = [
-            c
-            for c in needed
-            if c not in collect_todo
-            and not _dataset_ready(
-                dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps
-            )
-        ]
+        # the collect stage, when it runs first, makes the datasets of its own cells
+        recollect = _missing_datasets(
+            preset, [c for c in todo if c.collect_cell() not in collect_todo]
+        )
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
     total_s = wall_s = 0.0
     for name, cells, todo in stages:
@@ -669,6 +663,20 @@ def _dataset_ready(ds_id: str, steps: int) -> bool:
             return int(minari.load_dataset(ds_id).total_steps) == steps
     except Exception:  # missing, half-written or unreadable: collect it again
         return False
+
+
+def _missing_datasets(preset: Preset, cells: Sequence[Cell]) -> list[Cell]:
+    """The collect cells of the datasets ``cells`` train on that the local root lacks.
+
+    A dataset counts as missing when :func:`_dataset_ready` says so (absent, unreadable
+    or of another size); each collect cell is listed once, in the order of ``cells``.
+    """
+    needed = _dedupe([c.collect_cell() for c in cells])
+    return [
+        c
+        for c in needed
+        if not _dataset_ready(dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps)
+    ]
 
 
 def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
@@ -1494,6 +1502,12 @@ def _dedupe(items: Sequence[Any]) -> tuple[Any, ...]:
     return tuple(dict.fromkeys(items))
 
 
+def _config_differences(old: Mapping[str, Any], preset: Preset) -> list[str]:
+    """The keys in which a recorded ``preset.json`` and ``preset``'s configuration differ."""
+    config = preset.config()
+    return sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+
+
 def _check_out_dir(out: Path, preset: Preset) -> None:
     """Refuse an out dir made with another configuration; record ours in a new one."""
     path = out / "preset.json"
@@ -1502,7 +1516,7 @@ def _check_out_dir(out: Path, preset: Preset) -> None:
     if path.exists() and old is None:
         fail(PROG, f"cannot read {path}; delete it or pass another --out-dir")
     if old is not None and old != config:
-        keys = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+        keys = _config_differences(old, preset)
         fail(
             PROG,
             f"{out} holds results of another configuration ({', '.join(keys)} differ); "
@@ -1667,12 +1681,7 @@ def _offline_stage(
             print(f"{PROG}: cell {cell.label} failed: {message}", file=sys.stderr, flush=True)
         else:
             runnable.append(cell)
-    needed = _dedupe([c.collect_cell() for c in runnable])
-    missing = [
-        c
-        for c in needed
-        if not _dataset_ready(dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps)
-    ]
+    missing = _missing_datasets(preset, runnable)
     if missing:
         _say(
             f"offline: {len(missing)} datasets are not in the local Minari root; "
