@@ -566,7 +566,7 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
     old = _read_json(out / "preset.json")
-    keys = [] if old is None else _config_differences(old, preset)
+    keys = [] if old is None else _config_differences(old, preset.config())
     if keys:
         return "\n".join(
             [*lines, f"  holds results of another configuration ({', '.join(keys)} differ)"]
@@ -1502,10 +1502,14 @@ def _dedupe(items: Sequence[Any]) -> tuple[Any, ...]:
     return tuple(dict.fromkeys(items))
 
 
-def _config_differences(old: Mapping[str, Any], preset: Preset) -> list[str]:
-    """The keys in which a recorded ``preset.json`` and ``preset``'s configuration differ."""
-    config = preset.config()
-    return sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+def _config_differences(old: Mapping[str, Any], config: Mapping[str, Any]) -> list[str]:
+    """The keys in which a recorded ``preset.json`` and a preset's ``config()`` differ.
+
+    A key that only one of them holds differs, even if the other's value is ``None``, so
+    the list is empty exactly when the two are equal.
+    """
+    absent = object()
+    return sorted(k for k in set(old) | set(config) if old.get(k, absent) != config.get(k, absent))
 
 
 def _check_out_dir(out: Path, preset: Preset) -> None:
@@ -1515,8 +1519,7 @@ def _check_out_dir(out: Path, preset: Preset) -> None:
     old = _read_json(path) if path.exists() else None
     if path.exists() and old is None:
         fail(PROG, f"cannot read {path}; delete it or pass another --out-dir")
-    if old is not None and old != config:
-        keys = _config_differences(old, preset)
+    if old is not None and (keys := _config_differences(old, config)):
         fail(
             PROG,
             f"{out} holds results of another configuration ({', '.join(keys)} differ); "

@@ -199,6 +199,15 @@ def test_out_dir_of_another_configuration_is_refused(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1 and "offline_steps" in err
 
 
+def test_config_differences_are_empty_only_for_equal_configs():
+    """A key only one side holds differs even when the other side's value is None."""
+    config = {"offline_steps": 200, "collector_net": None}
+    assert reproduce._config_differences(dict(config), config) == []
+    assert reproduce._config_differences({"offline_steps": 200}, config) == ["collector_net"]
+    old = {"offline_steps": 1, "collector_net": None, "extra": 0}
+    assert reproduce._config_differences(old, config) == ["extra", "offline_steps"]
+
+
 @pytest.mark.parametrize(
     ("seconds", "workers", "wall"),
     [
