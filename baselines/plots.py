@@ -171,20 +171,33 @@ def _step(value: Any) -> int:
 # ----------------------------------------------------------------- learning curves
 
 
+def _return_of(row: Mapping[str, Any]) -> float | None:
+    """A row's ``mean_return`` as a float; ``None`` where it is empty or NaN."""
+    text = row["mean_return"]
+    if isinstance(text, str) and not text.strip():
+        return None
+    value = float(text)
+    return None if math.isnan(value) else value
+
+
 def legend_labels(rows: Iterable[Mapping[str, Any]], methods: Sequence[str]) -> list[str]:
     """Legend labels of ``methods``, with their seed counts where the methods differ.
 
     A figure whose methods have different numbers of seeds (the paper grid while it
     runs: PPS at two seeds, DDPG at one) says so in each label, ``PPS (ours), 2 seeds``;
     a count that differs between envs reads ``1-2 seeds``. Methods with one common
-    count keep their plain labels.
+    count keep their plain labels. A seed counts where it has a return: one whose rows
+    are all empty or NaN draws no curve (:func:`summarise_curves` ignores them), so it
+    is not in the count either.
 
     Args:
-        rows: ``returns.csv`` rows (``env``, ``method``, ``seed``).
+        rows: ``returns.csv`` rows (``env``, ``method``, ``seed``, ``mean_return``).
         methods: The methods, in legend order.
     """
     seeds: dict[str, dict[str, set[str]]] = {}
     for r in rows:
+        if _return_of(r) is None:
+            continue
         seeds.setdefault(str(r["method"]), {}).setdefault(str(r["env"]), set()).add(str(r["seed"]))
     counts = {m: sorted({len(s) for s in seeds.get(m, {}).values()}) for m in methods}
     labels = [METHOD_LABELS.get(m, m) for m in methods]
@@ -227,11 +240,8 @@ def summarise_curves(
     # method -> seed -> step -> returns
     values: dict[str, dict[str, dict[int, list[float]]]] = {}
     for r in rows:
-        text = r["mean_return"]
-        if isinstance(text, str) and not text.strip():
-            continue
-        value = float(text)
-        if math.isnan(value):
+        value = _return_of(r)
+        if value is None:
             continue
         by_step = values.setdefault(str(r["method"]), {}).setdefault(str(r["seed"]), {})
         by_step.setdefault(_step(r["step"]), []).append(value)

@@ -225,7 +225,7 @@ def test_learning_curves_draw_each_seed_of_a_two_seed_method(tmp_path, monkeypat
 def test_legend_labels_give_seed_counts_only_where_methods_differ():
     def rows(counts):  # {method: {env: n_seeds}}, two steps per seed
         return [
-            {"env": env, "method": m, "seed": seed, "step": step}
+            {"env": env, "method": m, "seed": seed, "step": step, "mean_return": 1.0}
             for m, by_env in counts.items()
             for env, n in by_env.items()
             for seed in range(n)
@@ -240,6 +240,18 @@ def test_legend_labels_give_seed_counts_only_where_methods_differ():
         "SAC, 2 seeds",
         "PPS (ours), 1-2 seeds",
     ]
+
+
+def test_legend_labels_count_only_seeds_that_draw_a_curve():
+    def row(method, seed, value):
+        return {"env": "a", "method": method, "seed": seed, "step": 0, "mean_return": value}
+
+    # PPS's third seed has only an empty and a NaN return: no curve, so no count
+    rows = [row("DDPG", s, 1.0) for s in (0, 1)] + [row("PPS", s, 2.0) for s in (0, 1)]
+    rows += [row("PPS", 2, ""), row("PPS", 2, "nan")]
+    assert legend_labels(rows, ["DDPG", "PPS"]) == ["DDPG", "PPS (ours)"]
+    rows.append(row("PPS", 3, "5.0"))
+    assert legend_labels(rows, ["DDPG", "PPS"]) == ["DDPG, 2 seeds", "PPS (ours), 3 seeds"]
 
 
 def test_plot_learning_curves_bad_input(tmp_path):
