@@ -99,7 +99,9 @@ with other ``--envs``/``--seeds`` included): ``coverage.csv``,
 ``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed, and a
 summary of each earlier invocation in ``earlier_runs``) and the
 figures of :mod:`baselines.plots` (``learning_curves.png``, ``coverage_heatmap.png``, PPS
-trees); a figure that cannot be drawn is a warning, not a failure.
+trees); a figure that cannot be drawn is a warning, not a failure. Invocations into one
+out dir with other ``--envs``/``--seeds`` can run side by side: each writes these outputs
+under a lock on the out dir (``.outputs.lock``), so none is lost from ``earlier_runs``.
 """
 
 from __future__ import annotations
@@ -1555,6 +1557,38 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
+OUT_LOCK = ".outputs.lock"
+"""The file in an out dir that :func:`_out_dir_lock` locks."""
+
+
+@contextlib.contextmanager
+def _out_dir_lock(out: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``out`` while an invocation writes its outputs.
+
+    Two invocations into one out dir (other ``--envs`` or ``--seeds``, side by side) that
+    end at the same moment would otherwise both read the old ``run.json``, and one's
+    summary would be lost from ``earlier_runs``; under the lock each reads what the other
+    wrote. An advisory ``flock``; where there is none (Windows), no lock.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(out / OUT_LOCK, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _record_run(out: Path, run_info: dict[str, Any]) -> None:
+    """Write ``run.json``: this invocation, with the earlier ones in ``earlier_runs``."""
+    run_info["earlier_runs"] = _earlier_runs(out / "run.json")
+    _atomic_json(out / "run.json", run_info)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command (see the module docstring); returns the exit status."""
     parser = build_parser()
@@ -1616,32 +1650,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     if executor is not None:
         executor.close()
 
-    t0 = time.perf_counter()
-    paths = write_outputs(out, preset)
-    if not args.no_figures:
-        draw_figures(out)
-    outputs_s = time.perf_counter() - t0
-    failed = sum(r.failed for r in reports.values())
-    run_info = {
-        "preset": dataclasses.asdict(preset),
-        "stage": args.stage,
-        "executor": args.executor,
-        "workers": None if executor is None else executor.workers,
-        "machine": _machine(),
-        "versions": _versions(),
-        "started": started_at,
-        "ended": _now(),
-        "wall_s": time.perf_counter() - t_start,
-        "stages": {name: dataclasses.asdict(r) for name, r in reports.items()},
-        "outputs_wall_s": outputs_s,
-        "cells": {
-            "done": sum(r.done for r in reports.values()),
-            "skipped": sum(r.skipped for r in reports.values()),
-            "failed": failed,
-        },
-    }
-    run_info["earlier_runs"] = _earlier_runs(out / "run.json")
-    _atomic_json(out / "run.json", run_info)
+    # one invocation at a time writes the outputs and run.json (_out_dir_lock)
+    with _out_dir_lock(out):
+        t0 = time.perf_counter()
+        paths = write_outputs(out, preset)
+        if not args.no_figures:
+            draw_figures(out)
+        outputs_s = time.perf_counter() - t0
+        failed = sum(r.failed for r in reports.values())
+        run_info = {
+            "preset": dataclasses.asdict(preset),
+            "stage": args.stage,
+            "executor": args.executor,
+            "workers": None if executor is None else executor.workers,
+            "machine": _machine(),
+            "versions": _versions(),
+            "started": started_at,
+            "ended": _now(),
+            "wall_s": time.perf_counter() - t_start,
+            "stages": {name: dataclasses.asdict(r) for name, r in reports.items()},
+            "outputs_wall_s": outputs_s,
+            "cells": {
+                "done": sum(r.done for r in reports.values()),
+                "skipped": sum(r.skipped for r in reports.values()),
+                "failed": failed,
+            },
+        }
+        _record_run(out, run_info)
     for name in ("coverage_md", "coverage_csv", "returns_csv"):
         _say(f"wrote {paths[name]}")
     if failed:

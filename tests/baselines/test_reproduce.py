@@ -7,6 +7,7 @@ import dataclasses
 import json
 import os
 import subprocess
+import threading
 from pathlib import Path
 
 import minari
@@ -206,6 +207,29 @@ def test_config_differences_are_empty_only_for_equal_configs():
     assert reproduce._config_differences({"offline_steps": 200}, config) == ["collector_net"]
     old = {"offline_steps": 1, "collector_net": None, "extra": 0}
     assert reproduce._config_differences(old, config) == ["extra", "offline_steps"]
+
+
+def test_run_json_waits_for_the_invocation_that_holds_the_out_dir(tmp_path):
+    """Two invocations into one out dir that end together both land in run.json."""
+    first = {"started": "first", "cells": {"done": 1, "skipped": 0, "failed": 0}}
+    second = {"started": "second", "cells": {"done": 2, "skipped": 0, "failed": 0}}
+
+    def other_invocation() -> None:
+        with reproduce._out_dir_lock(tmp_path):
+            reproduce._record_run(tmp_path, second)
+
+    with reproduce._out_dir_lock(tmp_path):
+        reproduce._record_run(tmp_path, first)
+        thread = threading.Thread(target=other_invocation)
+        thread.start()
+        thread.join(timeout=0.5)
+        assert thread.is_alive()  # it waits for the lock ...
+        assert json.loads((tmp_path / "run.json").read_text())["started"] == "first"
+    thread.join(timeout=30)
+    assert not thread.is_alive()
+    run = json.loads((tmp_path / "run.json").read_text())  # ... and then reads ours
+    assert run["started"] == "second"
+    assert [r["started"] for r in run["earlier_runs"]] == ["first"]
 
 
 @pytest.mark.parametrize(
