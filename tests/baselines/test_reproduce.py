@@ -36,7 +36,8 @@ def _run(out: Path, *extra: str, root: Path | None = None) -> subprocess.Complet
     """The smoke preset into ``out``, datasets under ``root`` (default: the test's root)."""
     args = ["--preset", "smoke", "--out-dir", str(out), *extra]
     # The timeout guards against a hang; it is not a speed check. Idle, a smoke run takes
-    # ~30 s; beside a two-worker grid the Ray one took over 240 s.
+    # ~30 s; beside a two-worker grid the Ray one took over 240 s, and on 2026-12-16 over
+    # 600 s: Ray starts its workers at nice 15, so a busy machine starves them.
     return run_module(
         "baselines.reproduce", args, root or os.environ["MINARI_DATASETS_PATH"], timeout=600
     )
