@@ -51,11 +51,15 @@ preset's 24 cells, 68.1 and 72.6 in two paper-scale cells, with set-up and evalu
 two at a time), offline learners ~80 updates/s at 256x256 and batch 256 (83-87 measured
 in paper-scale cells, two at a time), PPS ~4,000 steps/s, an evaluation step costs the
 env step plus ~0.4 ms for the policy, and each cell ~10 s of set-up (loading, dataset
-write). When the quick preset was set, offline learners ran ~50 updates/s (d3rlpy's own
-batch sampler, before :class:`baselines.offline.TransitionTable`), and the suggested
-10^4 collected steps *and* 10^4 offline updates would have cost ~243 worker-minutes,
-over the 200 budget; so quick trains 5,000 offline updates, and its committed results
-are of that setting.
+write). That machine ran one thread's float32 GEMM at 158.8 GFLOP/s; on another, every
+estimate (the progress lines', ``--describe``'s) is divided by :func:`machine_speed`, the
+ratio of its GEMM rate to that one (a rough guide), and ``run.json`` records the ratio
+under ``machine.speed``. With ``--executor ray`` the cells run on the cluster's machines
+and the estimates are the reference machine's. When the quick preset was set, offline
+learners ran ~50 updates/s (d3rlpy's own batch sampler, before
+:class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
+*and* 10^4 offline updates would have cost ~243 worker-minutes, over the 200 budget; so
+quick trains 5,000 offline updates, and its committed results are of that setting.
 
 Why one evaluation episode: the paper envs start every episode in one fixed state, and
 the evaluated policy is deterministic (SB3 ``predict(deterministic=True)``, d3rlpy's
@@ -110,6 +114,7 @@ import argparse
 import contextlib
 import csv
 import dataclasses
+import functools
 import importlib.util
 import io
 import json
@@ -247,6 +252,9 @@ ENV_STEP_S = {
     "MountainCar-cont": 1.2e-4,
 }
 CELL_SETUP_S = 10.0
+REFERENCE_GEMM_GFLOPS = 158.8
+"""Single-thread float32 GEMM rate of the machine the rates above were measured on
+(``baselines/results/throughput.md``, 2026-12-15): :func:`machine_speed` divides by it."""
 
 
 # --------------------------------------------------------------------------- presets
@@ -481,8 +489,16 @@ def _n_evals(steps: int, every: int) -> int:
     return len(range(every, steps, every)) + 2  # step 0, every K, the last step
 
 
-def cell_seconds(preset: Preset, cell: Cell) -> float:
-    """Estimated seconds of one cell (for the estimate and the longest-first order)."""
+def cell_seconds(preset: Preset, cell: Cell, speed: float = 1.0) -> float:
+    """Estimated seconds of one cell (for the estimate and the longest-first order).
+
+    ``speed`` is the machine's speed relative to the one the rates were measured on
+    (:func:`machine_speed`); the estimate is divided by it.
+    """
+    return _reference_cell_seconds(preset, cell) / speed
+
+
+def _reference_cell_seconds(preset: Preset, cell: Cell) -> float:
     eval_step = ENV_STEP_S.get(cell.env, 5e-4) + EVAL_POLICY_S
     episode = EPISODE_STEPS.get(cell.env, 1000) * preset.eval_episodes * eval_step
     if cell.stage == "offline":
@@ -494,11 +510,11 @@ def cell_seconds(preset: Preset, cell: Cell) -> float:
     return CELL_SETUP_S + work + _n_evals(preset.collect_steps, preset.eval_every) * episode
 
 
-def estimate(preset: Preset) -> Estimate:
-    """Worker-seconds of every stage of ``preset`` at this machine's measured rates.
+def estimate(preset: Preset, speed: float = 1.0) -> Estimate:
+    """Worker-seconds of every stage of ``preset``, at the measured rates over ``speed``.
 
     The rates are for the paper's network sizes; the smoke preset's tiny networks run
-    faster than estimated.
+    faster than estimated. ``speed``: see :func:`machine_speed`.
     """
     cells = {"collect_pps": 0, "collect_sb3": 0, "offline": 0}
     secs = dict.fromkeys(cells, 0.0)
@@ -509,7 +525,7 @@ def estimate(preset: Preset) -> Estimate:
             else ("collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3")
         )
         cells[key] += 1
-        secs[key] += cell_seconds(preset, cell)
+        secs[key] += cell_seconds(preset, cell, speed)
     return Estimate(cells=cells, worker_s=secs)
 
 
@@ -525,6 +541,39 @@ def schedule_seconds(seconds: Sequence[float], workers: int) -> float:
     return max(loads)
 
 
+@functools.cache
+def machine_speed() -> float:
+    """This machine's single-thread speed relative to the one the rates were measured on.
+
+    The ratio of one thread's float32 GEMM rate (:func:`baselines.bench_throughput.
+    gemm_gflops`, the median of three 0.1 s runs) to :data:`REFERENCE_GEMM_GFLOPS`,
+    clipped to [0.05, 20]; measured once per process, as things stand (cells already
+    running beside it count). A rough guide: the cells are small-network updates with
+    Python around them, and their time follows the GEMM rate only loosely. On 2026-12-16
+    one machine read 0.31 to 0.59 here, run to run, while its DDPG and SAC collect cells
+    on the double integrator ran 3.1 and 3.4 times as long as the reference machine's
+    (sharing it with test runs for part of the time; docs/reproduction.md).
+    """
+    import torch
+
+    from baselines.bench_throughput import gemm_gflops
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        gflops = statistics.median(gemm_gflops(seconds=0.1) for _ in range(3))
+    finally:
+        torch.set_num_threads(threads)
+    return min(max(gflops / REFERENCE_GEMM_GFLOPS, 0.05), 20.0)
+
+
+def _rates_note(speed: float) -> str:
+    """How an estimate was made, for the progress and ``--describe`` lines."""
+    if speed == 1.0:
+        return "at the reference machine's measured rates"
+    return f"at the reference machine's measured rates x{speed:.2f} (this machine's speed)"
+
+
 def _minutes(seconds: float) -> str:
     """``<1 min``, ``~12 min`` or ``~2.3 h``, for the progress lines."""
     minutes = seconds / 60.0
@@ -533,9 +582,12 @@ def _minutes(seconds: float) -> str:
     return f"~{minutes / 60.0:.1f} h" if minutes >= 90 else f"~{minutes:.0f} min"
 
 
-def describe(preset: Preset) -> str:
-    """The preset's settings and estimated cost, for ``--describe``."""
-    est = estimate(preset)
+def describe(preset: Preset, speed: float = 1.0) -> str:
+    """The preset's settings and estimated cost, for ``--describe``.
+
+    ``speed`` is this machine's (:func:`machine_speed`); the estimates divide by it.
+    """
+    est = estimate(preset, speed)
     lines = [f"preset {preset.name}: {preset.summary}"]
     for key, value in dataclasses.asdict(preset).items():
         if key not in ("name", "summary"):
@@ -546,12 +598,14 @@ def describe(preset: Preset) -> str:
             lines.append(f"  {key:20s} {n} cells, ~{each:.1f} min each")
     lines.append(
         f"  estimate             ~{est.worker_minutes:,.0f} worker-minutes "
-        f"(~{est.wall_minutes(2):,.0f} min with 2 workers)"
+        f"(~{est.wall_minutes(2):,.0f} min with 2 workers), {_rates_note(speed)}"
     )
     return "\n".join(lines)
 
 
-def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> str:
+def describe_progress(
+    preset: Preset, out: Path, stage: str, workers: int, speed: float = 1.0
+) -> str:
     """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
 
     Per stage: the cells already finished and those to run, with their estimated
@@ -565,6 +619,7 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
         out: The results directory.
         stage: ``collect``, ``offline`` or ``all``.
         workers: Cells at once.
+        speed: This machine's speed (:func:`machine_speed`); the estimates divide by it.
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
     old = _read_json(out / "preset.json")
@@ -589,7 +644,7 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
     total_s = wall_s = 0.0
     for name, cells, todo in stages:
-        seconds = [cell_seconds(preset, c) for c in todo]
+        seconds = [cell_seconds(preset, c, speed) for c in todo]
         total_s += sum(seconds)
         wall_s += schedule_seconds(seconds, workers)
         if name == "re-collect":
@@ -606,7 +661,7 @@ def describe_progress(preset: Preset, out: Path, stage: str, workers: int) -> st
         )
     lines.append(
         f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
-        f"{_minutes(wall_s)} with {workers} workers"
+        f"{_minutes(wall_s)} with {workers} workers, {_rates_note(speed)}"
     )
     return "\n".join(lines)
 
@@ -878,9 +933,13 @@ class LocalExecutor:
 
     description = "local processes"
 
-    def __init__(self, workers: int) -> None:
-        """Remember the size; the pool starts with the first cell."""
+    def __init__(self, workers: int, speed: float = 1.0) -> None:
+        """Remember the size; the pool starts with the first cell.
+
+        ``speed`` scales the estimates of the cells it runs (:func:`machine_speed`).
+        """
         self.workers = workers
+        self.speed = speed
         self._pool: Any = None
         self._pool_of: dict[Any, Any] = {}
 
@@ -1061,12 +1120,13 @@ def run_cells(
     if not cells:
         return {}
     executor = get_executor()
-    secs = {cell: cell_seconds(preset, cell) for cell in cells}
+    speed = getattr(executor, "speed", 1.0)
+    secs = {cell: cell_seconds(preset, cell, speed) for cell in cells}
     queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
     wall = schedule_seconds(list(secs.values()), executor.workers)
     _say(
         f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
-        f"{_minutes(wall)} at this machine's measured rates"
+        f"{_minutes(wall)} {_rates_note(speed)}"
     )
     results: dict[Cell, dict[str, Any]] = {}
     running: dict[Any, Cell] = {}
@@ -1542,7 +1602,8 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     """The invocations before this one, oldest first, from the ``run.json`` it replaces.
 
     A grid resumed across sessions keeps the wall time and cell counts of every run;
-    each entry holds :data:`RUN_SUMMARY_KEYS` and the machine's CPU count.
+    each entry holds :data:`RUN_SUMMARY_KEYS` and the machine's CPU count and speed
+    (:func:`machine_speed`, ``None`` before 2026-12-16 and on Ray).
     """
     old = _read_json(path)
     if old is None:
@@ -1550,6 +1611,7 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     earlier = [r for r in old.get("earlier_runs", []) if isinstance(r, dict)]
     summary = {k: old[k] for k in RUN_SUMMARY_KEYS if k in old}
     summary["cpu_count"] = old.get("machine", {}).get("cpu_count")
+    summary["speed"] = old.get("machine", {}).get("speed")
     return [*earlier, summary]
 
 
@@ -1594,7 +1656,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.describe and args.preset is None:
-        print("\n\n".join(describe(p) for p in PRESETS.values()))
+        print("\n\n".join(describe(p, machine_speed()) for p in PRESETS.values()))
         return 0
     if args.preset is None:
         parser.error("the following arguments are required: --preset")
@@ -1613,7 +1675,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
     if args.describe:
         workers = args.workers or os.cpu_count() or 1
-        print(describe(preset) + "\n\n" + describe_progress(preset, out, args.stage, workers))
+        # Ray's cells run on the cluster's machines, whose speed the driver cannot measure
+        speed = machine_speed() if args.executor == "local" else 1.0
+        progress = describe_progress(preset, out, args.stage, workers, speed)
+        print(describe(preset, speed) + "\n\n" + progress)
         return 0
     _check_out_dir(out, preset)
 
@@ -1629,7 +1694,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 except RuntimeError as exc:
                     fail(PROG, str(exc))
             else:
-                executor = LocalExecutor(args.workers or os.cpu_count() or 1)
+                executor = LocalExecutor(args.workers or os.cpu_count() or 1, machine_speed())
         return executor
 
     reports: dict[str, StageReport] = {}
@@ -1663,7 +1728,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "stage": args.stage,
             "executor": args.executor,
             "workers": None if executor is None else executor.workers,
-            "machine": _machine(),
+            # speed: machine_speed() where the cells ran here; None on Ray's cluster
+            "machine": {**_machine(), "speed": getattr(executor, "speed", None)},
             "versions": _versions(),
             "started": started_at,
             "ended": _now(),

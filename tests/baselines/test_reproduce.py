@@ -262,6 +262,49 @@ def test_describe_and_estimates(capsys):
     assert set(paper.envs) == set(reproduce.ENVS)
 
 
+def test_estimates_divide_by_the_machine_speed(monkeypatch, capsys):
+    """A machine at half the reference speed: every estimate twice as long, and said so."""
+    paper = PRESETS["paper"]
+    cell = reproduce.offline_cells(paper)[0]
+    assert reproduce.cell_seconds(paper, cell, 0.5) == 2 * reproduce.cell_seconds(paper, cell)
+    slow, ref = estimate(paper, 0.5), estimate(paper)
+    assert slow.worker_s == {k: 2 * v for k, v in ref.worker_s.items()}
+    monkeypatch.setattr(reproduce, "machine_speed", lambda: 0.5)
+    assert main(["--preset", "paper", "--describe", "--envs", "DoubleIntegrator"]) == 0
+    text = capsys.readouterr().out
+    one = estimate(dataclasses.replace(paper, envs=("DoubleIntegrator",)), 0.5)
+    assert f"~{one.worker_minutes:,.0f} worker-minutes" in text
+    assert "measured rates x0.50 (this machine's speed)" in text
+    # Ray's cells run on the cluster: the driver's speed does not scale them
+    argv = ["--preset", "paper", "--describe", "--envs", "DoubleIntegrator"]
+    assert main([*argv, "--executor", "ray"]) == 0
+    assert "x0.50" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("gflops", "speed"), [(79.4, 0.5), (158.8, 1.0), (1.0, 0.05), (1e5, 20.0)])
+def test_machine_speed_is_the_one_thread_gemm_rate_over_the_reference(gflops, speed, monkeypatch):
+    """The median of three runs on one thread, over 158.8 GFLOP/s, clipped to [0.05, 20]."""
+    import torch
+
+    from baselines import bench_throughput
+
+    threads, seen = torch.get_num_threads(), []
+
+    def fake_gemm(n=256, seconds=1.0):
+        seen.append((torch.get_num_threads(), seconds))
+        return [gflops, 0.0, 2 * gflops][len(seen) - 1]  # a slow and a fast outlier
+
+    monkeypatch.setattr(bench_throughput, "gemm_gflops", fake_gemm)
+    reproduce.machine_speed.cache_clear()
+    try:
+        assert reproduce.machine_speed() == pytest.approx(speed)
+        assert reproduce.machine_speed() == pytest.approx(speed)  # measured once
+    finally:
+        reproduce.machine_speed.cache_clear()
+    assert seen == [(1, 0.1)] * 3
+    assert torch.get_num_threads() == threads
+
+
 def _finish(out: Path, cell: Cell) -> None:
     """The files that make ``cell`` finished (:func:`reproduce.is_finished`)."""
     paths = (
@@ -306,7 +349,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
             + secs[collect[2]]
             + schedule_seconds([secs[c] for c in offline[1:]], 2)
         )
-        + " with 2 workers",
+        + " with 2 workers, at the reference machine's measured rates",
     ]
     # the offline stage alone collects sac-s1 too
     text = reproduce.describe_progress(preset, out, "offline", 2)
