@@ -1651,12 +1651,21 @@ def _record_run(out: Path, run_info: dict[str, Any]) -> None:
     _atomic_json(out / "run.json", run_info)
 
 
+def _describe_speed(executor: str) -> float:
+    """The speed ``--describe`` scales by: this machine's, or 1 for Ray's cluster.
+
+    Ray's cells run on the cluster's machines, whose speed the driver cannot measure.
+    """
+    return machine_speed() if executor == "local" else 1.0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command (see the module docstring); returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.describe and args.preset is None:
-        print("\n\n".join(describe(p, machine_speed()) for p in PRESETS.values()))
+        speed = _describe_speed(args.executor)
+        print("\n\n".join(describe(p, speed) for p in PRESETS.values()))
         return 0
     if args.preset is None:
         parser.error("the following arguments are required: --preset")
@@ -1675,8 +1684,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
     if args.describe:
         workers = args.workers or os.cpu_count() or 1
-        # Ray's cells run on the cluster's machines, whose speed the driver cannot measure
-        speed = machine_speed() if args.executor == "local" else 1.0
+        speed = _describe_speed(args.executor)
         progress = describe_progress(preset, out, args.stage, workers, speed)
         print(describe(preset, speed) + "\n\n" + progress)
         return 0

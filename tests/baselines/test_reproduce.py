@@ -279,6 +279,10 @@ def test_estimates_divide_by_the_machine_speed(monkeypatch, capsys):
     argv = ["--preset", "paper", "--describe", "--envs", "DoubleIntegrator"]
     assert main([*argv, "--executor", "ray"]) == 0
     assert "x0.50" not in capsys.readouterr().out
+    assert main(["--describe"]) == 0  # every preset
+    assert capsys.readouterr().out.count("measured rates x0.50") == len(PRESETS)
+    assert main(["--describe", "--executor", "ray"]) == 0
+    assert "x0.50" not in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(("gflops", "speed"), [(79.4, 0.5), (158.8, 1.0), (1.0, 0.05), (1e5, 20.0)])
