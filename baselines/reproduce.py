@@ -550,9 +550,10 @@ def machine_speed() -> float:
     clipped to [0.05, 20]; measured once per process, as things stand (cells already
     running beside it count). A rough guide: the cells are small-network updates with
     Python around them, and their time follows the GEMM rate only loosely. On 2026-12-16
-    one machine read 0.31 to 0.59 here, run to run, while its DDPG and SAC collect cells
-    on the double integrator ran 3.1 and 3.4 times as long as the reference machine's
-    (sharing it with test runs for part of the time; docs/reproduction.md).
+    one machine read 0.35 to 0.56 in five idle runs (``baselines/results/machine_speed/``),
+    while its DDPG and SAC collect cells on the double integrator ran 3.1 and 3.4 times
+    as long as the reference machine's (sharing it with test runs for part of the time;
+    docs/reproduction.md).
     """
     import torch
 
