@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from pps_explore.cli import OneLineParser, parse_count
+from pps_explore.cli import OneLineParser, parse_count, positive_float
 
 __all__ = [
     "OneLineParser",
@@ -19,6 +19,7 @@ __all__ = [
     "fail",
     "non_negative_int",
     "parse_count",
+    "positive_float",
     "positive_int",
 ]
 

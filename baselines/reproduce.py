@@ -5,6 +5,7 @@ Usage::
     python -m baselines.reproduce --preset {smoke,quick,paper} [--executor local|ray]
         [--workers N] [--ray-address ADDR] [--envs ENV ...] [--seeds S ...]
         [--stage {collect,offline,all}] [--out-dir DIR] [--no-figures] [--describe]
+        [--machine-speed X]
 
 The grid follows the paper's protocol (sections "Experimental Evaluation" and "Results"):
 
@@ -55,9 +56,13 @@ write). That machine ran one thread's float32 GEMM at 158.8 GFLOP/s; on another,
 estimate (the progress lines', ``--describe``'s) is divided by :func:`machine_speed`, the
 ratio of its GEMM rate to that one (a rough guide), and ``run.json`` records the ratio
 under ``machine.speed``. With ``--executor ray`` the cells run on the cluster's machines
-and the estimates are the reference machine's. When the quick preset was set, offline
-learners ran ~50 updates/s (d3rlpy's own batch sampler, before
-:class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
+and the estimates are the reference machine's. ``--machine-speed X`` sets the ratio
+instead of measuring it (a cluster whose speed is known; ``1`` for the reference rates,
+as the smoke test does so that its estimate does not depend on the machine it runs on);
+``run.json`` then records ``machine.speed_given``. It changes the estimates only.
+
+When the quick preset was set, offline learners ran ~50 updates/s (d3rlpy's own batch
+sampler, before :class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
 *and* 10^4 offline updates would have cost ~243 worker-minutes, over the 200 budget; so
 quick trains 5,000 offline updates, and its committed results are of that setting.
 
@@ -133,7 +138,13 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-from baselines.cli_common import OneLineParser, fail, non_negative_int, positive_int
+from baselines.cli_common import (
+    OneLineParser,
+    fail,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 from baselines.plots import FEW_SEEDS, few_seeds_label
 
 __all__ = [
@@ -568,11 +579,15 @@ def machine_speed() -> float:
     return min(max(gflops / REFERENCE_GEMM_GFLOPS, 0.05), 20.0)
 
 
-def _rates_note(speed: float) -> str:
-    """How an estimate was made, for the progress and ``--describe`` lines."""
+def _rates_note(speed: float, given: bool = False) -> str:
+    """How an estimate was made, for the progress and ``--describe`` lines.
+
+    ``given``: ``speed`` came from ``--machine-speed`` rather than :func:`machine_speed`.
+    """
     if speed == 1.0:
         return "at the reference machine's measured rates"
-    return f"at the reference machine's measured rates x{speed:.2f} (this machine's speed)"
+    source = "--machine-speed" if given else "this machine's speed"
+    return f"at the reference machine's measured rates x{speed:.2f} ({source})"
 
 
 def _minutes(seconds: float) -> str:
@@ -583,10 +598,11 @@ def _minutes(seconds: float) -> str:
     return f"~{minutes / 60.0:.1f} h" if minutes >= 90 else f"~{minutes:.0f} min"
 
 
-def describe(preset: Preset, speed: float = 1.0) -> str:
+def describe(preset: Preset, speed: float = 1.0, speed_given: bool = False) -> str:
     """The preset's settings and estimated cost, for ``--describe``.
 
-    ``speed`` is this machine's (:func:`machine_speed`); the estimates divide by it.
+    ``speed`` is this machine's (:func:`machine_speed`, or ``--machine-speed`` where
+    ``speed_given``); the estimates divide by it.
     """
     est = estimate(preset, speed)
     lines = [f"preset {preset.name}: {preset.summary}"]
@@ -599,13 +615,19 @@ def describe(preset: Preset, speed: float = 1.0) -> str:
             lines.append(f"  {key:20s} {n} cells, ~{each:.1f} min each")
     lines.append(
         f"  estimate             ~{est.worker_minutes:,.0f} worker-minutes "
-        f"(~{est.wall_minutes(2):,.0f} min with 2 workers), {_rates_note(speed)}"
+        f"(~{est.wall_minutes(2):,.0f} min with 2 workers), "
+        f"{_rates_note(speed, speed_given)}"
     )
     return "\n".join(lines)
 
 
 def describe_progress(
-    preset: Preset, out: Path, stage: str, workers: int, speed: float = 1.0
+    preset: Preset,
+    out: Path,
+    stage: str,
+    workers: int,
+    speed: float = 1.0,
+    speed_given: bool = False,
 ) -> str:
     """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
 
@@ -621,6 +643,7 @@ def describe_progress(
         stage: ``collect``, ``offline`` or ``all``.
         workers: Cells at once.
         speed: This machine's speed (:func:`machine_speed`); the estimates divide by it.
+        speed_given: ``speed`` came from ``--machine-speed`` (said so in the last line).
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
     old = _read_json(out / "preset.json")
@@ -662,7 +685,7 @@ def describe_progress(
         )
     lines.append(
         f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
-        f"{_minutes(wall_s)} with {workers} workers, {_rates_note(speed)}"
+        f"{_minutes(wall_s)} with {workers} workers, {_rates_note(speed, speed_given)}"
     )
     return "\n".join(lines)
 
@@ -934,13 +957,15 @@ class LocalExecutor:
 
     description = "local processes"
 
-    def __init__(self, workers: int, speed: float = 1.0) -> None:
+    def __init__(self, workers: int, speed: float = 1.0, speed_given: bool = False) -> None:
         """Remember the size; the pool starts with the first cell.
 
-        ``speed`` scales the estimates of the cells it runs (:func:`machine_speed`).
+        ``speed`` scales the estimates of the cells it runs (:func:`machine_speed`, or
+        ``--machine-speed`` where ``speed_given``).
         """
         self.workers = workers
-        self.speed = speed
+        self.speed: float | None = speed
+        self.speed_given = speed_given
         self._pool: Any = None
         self._pool_of: dict[Any, Any] = {}
 
@@ -1024,8 +1049,16 @@ class RayExecutor:
 
     description = "Ray tasks"
 
-    def __init__(self, address: str | None, workers: int | None) -> None:
-        """Connect to the cluster."""
+    def __init__(
+        self, address: str | None, workers: int | None, speed: float | None = None
+    ) -> None:
+        """Connect to the cluster.
+
+        ``speed``: the cluster machines' speed from ``--machine-speed``; ``None`` (the
+        driver cannot measure them) keeps the reference machine's rates.
+        """
+        self.speed = speed
+        self.speed_given = speed is not None
         try:
             import ray
         except ImportError:
@@ -1121,13 +1154,13 @@ def run_cells(
     if not cells:
         return {}
     executor = get_executor()
-    speed = getattr(executor, "speed", 1.0)
+    speed = getattr(executor, "speed", None) or 1.0
     secs = {cell: cell_seconds(preset, cell, speed) for cell in cells}
     queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
     wall = schedule_seconds(list(secs.values()), executor.workers)
     _say(
         f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
-        f"{_minutes(wall)} {_rates_note(speed)}"
+        f"{_minutes(wall)} {_rates_note(speed, getattr(executor, 'speed_given', False))}"
     )
     results: dict[Cell, dict[str, Any]] = {}
     running: dict[Any, Cell] = {}
@@ -1540,6 +1573,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--out-dir", type=Path, default=None, help="default baselines/results/<preset>/"
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    parser.add_argument(
+        "--machine-speed",
+        type=positive_float("--machine-speed"),
+        default=None,
+        metavar="X",
+        help="the speed of the machines the cells run on, relative to the reference "
+        "machine's (1), to scale the estimates by instead of measuring this machine's "
+        "(e.g. a Ray cluster's, or 1 for the reference rates); it changes no result",
+    )
     return parser
 
 
@@ -1604,7 +1646,8 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
 
     A grid resumed across sessions keeps the wall time and cell counts of every run;
     each entry holds :data:`RUN_SUMMARY_KEYS` and the machine's CPU count and speed
-    (:func:`machine_speed`, ``None`` before 2026-12-16 and on Ray).
+    (:func:`machine_speed`, ``None`` before 2026-12-16 and on Ray) and whether it was
+    given by ``--machine-speed``.
     """
     old = _read_json(path)
     if old is None:
@@ -1613,6 +1656,7 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     summary = {k: old[k] for k in RUN_SUMMARY_KEYS if k in old}
     summary["cpu_count"] = old.get("machine", {}).get("cpu_count")
     summary["speed"] = old.get("machine", {}).get("speed")
+    summary["speed_given"] = old.get("machine", {}).get("speed_given", False)
     return [*earlier, summary]
 
 
@@ -1652,12 +1696,15 @@ def _record_run(out: Path, run_info: dict[str, Any]) -> None:
     _atomic_json(out / "run.json", run_info)
 
 
-def _describe_speed(executor: str) -> float:
-    """The speed ``--describe`` scales by: this machine's, or 1 for Ray's cluster.
+def _describe_speed(args: argparse.Namespace) -> tuple[float, bool]:
+    """The speed ``--describe`` scales by, and whether it was given (``--machine-speed``).
 
-    Ray's cells run on the cluster's machines, whose speed the driver cannot measure.
+    Without ``--machine-speed``: this machine's, or 1 for Ray's cluster, whose machines
+    the driver cannot measure.
     """
-    return machine_speed() if executor == "local" else 1.0
+    if args.machine_speed is not None:
+        return args.machine_speed, True
+    return (machine_speed() if args.executor == "local" else 1.0), False
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -1665,8 +1712,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.describe and args.preset is None:
-        speed = _describe_speed(args.executor)
-        print("\n\n".join(describe(p, speed) for p in PRESETS.values()))
+        speed, given = _describe_speed(args)
+        print("\n\n".join(describe(p, speed, given) for p in PRESETS.values()))
         return 0
     if args.preset is None:
         parser.error("the following arguments are required: --preset")
@@ -1685,9 +1732,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
     if args.describe:
         workers = args.workers or os.cpu_count() or 1
-        speed = _describe_speed(args.executor)
-        progress = describe_progress(preset, out, args.stage, workers, speed)
-        print(describe(preset, speed) + "\n\n" + progress)
+        speed, given = _describe_speed(args)
+        progress = describe_progress(preset, out, args.stage, workers, speed, given)
+        print(describe(preset, speed, given) + "\n\n" + progress)
         return 0
     _check_out_dir(out, preset)
 
@@ -1699,11 +1746,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if executor is None:
             if args.executor == "ray":
                 try:
-                    executor = RayExecutor(args.ray_address, args.workers)
+                    executor = RayExecutor(args.ray_address, args.workers, args.machine_speed)
                 except RuntimeError as exc:
                     fail(PROG, str(exc))
             else:
-                executor = LocalExecutor(args.workers or os.cpu_count() or 1, machine_speed())
+                given = args.machine_speed is not None
+                executor = LocalExecutor(
+                    args.workers or os.cpu_count() or 1,
+                    args.machine_speed if given else machine_speed(),
+                    given,
+                )
         return executor
 
     reports: dict[str, StageReport] = {}
@@ -1737,8 +1789,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             "stage": args.stage,
             "executor": args.executor,
             "workers": None if executor is None else executor.workers,
-            # speed: machine_speed() where the cells ran here; None on Ray's cluster
-            "machine": {**_machine(), "speed": getattr(executor, "speed", None)},
+            # speed: machine_speed() where the cells ran here, None on Ray's cluster, or
+            # what --machine-speed said (speed_given)
+            "machine": {
+                **_machine(),
+                "speed": getattr(executor, "speed", None),
+                "speed_given": getattr(executor, "speed_given", False),
+            },
             "versions": _versions(),
             "started": started_at,
             "ended": _now(),

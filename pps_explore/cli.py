@@ -14,6 +14,7 @@ import math
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 MAX_STEPS = 10**9
@@ -72,7 +73,9 @@ def _positive_int(name: str, upper: int):
     return parse
 
 
-def _positive_float(name: str):
+def positive_float(name: str) -> Callable[[str], float]:
+    """An ``argparse`` type for a finite number > 0; errors name the argument ``name``."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
@@ -138,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--checkpoint-every",
-        type=_positive_float("--checkpoint-every"),
+        type=positive_float("--checkpoint-every"),
         default=None,
         metavar="SECONDS",
         help="also save the checkpoint every SECONDS of exploration (SIGINT/SIGTERM always "

@@ -114,10 +114,14 @@ def _check_outputs(out: Path) -> None:
 
 def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     out = tmp_path / "out"
-    first = _run(out, "--workers", "2")
+    # --machine-speed 1: the estimate is the reference machine's, whatever this one's speed
+    first = _run(out, "--workers", "2", "--machine-speed", "1")
     assert first.returncode == 0, first.stderr
     assert "collect: 0 of 3 cells already finished, skipped" in first.stdout
-    assert "collect: running 3 cells on 2 local processes, <1 min at" in first.stdout
+    assert (
+        "collect: running 3 cells on 2 local processes, <1 min at the reference machine's "
+        "measured rates\n" in first.stdout
+    )
     started = [line for line in first.stdout.splitlines() if "] started " in line]
     assert len(started) == 6 and "[offline] started offline DoubleIntegrator/" in started[-1]
     _check_outputs(out)
@@ -136,6 +140,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert run["cells"] == {"done": 0, "skipped": 6, "failed": 0}
     assert [r["cells"] for r in run["earlier_runs"]] == [{"done": 6, "skipped": 0, "failed": 0}]
     assert run["earlier_runs"][0]["workers"] == 2 and run["earlier_runs"][0]["wall_s"] > 0
+    assert run["earlier_runs"][0]["speed"] == 1.0 and run["earlier_runs"][0]["speed_given"]
+    assert run["machine"]["speed"] is None  # no cell ran: nothing was measured
 
     curve = out / "curves/DoubleIntegrator/sac-s0--d3rlpy-sac.csv"
     old_curve = curve.read_bytes()
@@ -145,6 +151,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert "offline: 2 of 3 cells already finished, skipped" in third.stdout
     done = [line for line in third.stdout.splitlines() if " done in " in line]
     assert len(done) == 1 and "offline DoubleIntegrator/sac-s0--d3rlpy-sac" in done[0]
+    measured = json.loads((out / "run.json").read_text())["machine"]
+    assert 0.05 <= measured["speed"] <= 20 and not measured["speed_given"]
     assert curve.read_bytes() == old_curve  # same seed, same curve
     assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
     others = {p: m for p, m in mtimes.items() if p != curve}
@@ -178,6 +186,9 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
         (["--preset", "smoke", "--envs", "Pong"], "unknown env 'Pong'"),
         (["--preset", "smoke", "--seeds", "-1"], "--seeds"),
         (["--preset", "smoke", "--ray-address", "x:1"], "needs --executor ray"),
+        (["--preset", "smoke", "--machine-speed", "0"], "must be a positive number, got '0'"),
+        (["--preset", "smoke", "--machine-speed", "nan"], "must be a positive number"),
+        (["--preset", "smoke", "--machine-speed", "fast"], "must be a number, got 'fast'"),
         ([], "--preset"),
     ],
 )
@@ -283,6 +294,27 @@ def test_estimates_divide_by_the_machine_speed(monkeypatch, capsys):
     assert capsys.readouterr().out.count("measured rates x0.50") == len(PRESETS)
     assert main(["--describe", "--executor", "ray"]) == 0
     assert "x0.50" not in capsys.readouterr().out
+
+
+def test_machine_speed_argument_replaces_the_measurement(monkeypatch, capsys):
+    """--machine-speed X: estimates divided by X, said so, and nothing measured."""
+
+    def no_measuring() -> float:
+        raise AssertionError("machine_speed() called although --machine-speed was given")
+
+    monkeypatch.setattr(reproduce, "machine_speed", no_measuring)
+    argv = ["--preset", "paper", "--describe", "--envs", "DoubleIntegrator"]
+    one = estimate(dataclasses.replace(PRESETS["paper"], envs=("DoubleIntegrator",)), 4.0)
+    for executor in ("local", "ray"):  # a cluster's known speed, too
+        assert main([*argv, "--executor", executor, "--machine-speed", "4"]) == 0
+        text = capsys.readouterr().out
+        assert f"~{one.worker_minutes:,.0f} worker-minutes" in text
+        assert text.count("measured rates x4.00 (--machine-speed)") == 2
+        assert "this machine's speed" not in text
+    assert main(["--describe", "--machine-speed", "1"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("at the reference machine's measured rates\n") == len(PRESETS)
+    assert "x1.00" not in text and "machine-speed" not in text
 
 
 @pytest.mark.parametrize(("gflops", "speed"), [(79.4, 0.5), (158.8, 1.0), (1.0, 0.05), (1e5, 20.0)])
