@@ -171,7 +171,7 @@ def _step(value: Any) -> int:
 # ----------------------------------------------------------------- learning curves
 
 
-def _return_of(row: Mapping[str, Any]) -> float | None:
+def row_return(row: Mapping[str, Any]) -> float | None:
     """A row's ``mean_return`` as a float; ``None`` where it is empty or NaN."""
     text = row["mean_return"]
     if isinstance(text, str) and not text.strip():
@@ -196,7 +196,7 @@ def legend_labels(rows: Iterable[Mapping[str, Any]], methods: Sequence[str]) -> 
     """
     seeds: dict[str, dict[str, set[str]]] = {}
     for r in rows:
-        if _return_of(r) is None:
+        if row_return(r) is None:
             continue
         seeds.setdefault(str(r["method"]), {}).setdefault(str(r["env"]), set()).add(str(r["seed"]))
     counts = {m: sorted({len(s) for s in seeds.get(m, {}).values()}) for m in methods}
@@ -240,7 +240,7 @@ def summarise_curves(
     # method -> seed -> step -> returns
     values: dict[str, dict[str, dict[int, list[float]]]] = {}
     for r in rows:
-        value = _return_of(r)
+        value = row_return(r)
         if value is None:
             continue
         by_step = values.setdefault(str(r["method"]), {}).setdefault(str(r["seed"]), {})

@@ -145,7 +145,7 @@ from baselines.cli_common import (
     positive_float,
     positive_int,
 )
-from baselines.plots import FEW_SEEDS, few_seeds_label
+from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -1390,14 +1390,19 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of quartiles.
 
     "Final" is each seed's last evaluation: after the online budget for the direct
-    methods, after the last offline update for the indirect ones.
+    methods, after the last offline update for the indirect ones. Rows whose
+    ``mean_return`` is empty or NaN are ignored, as the learning-curve figure ignores
+    them (:func:`baselines.plots.row_return`): a seed's final return is its last one.
     """
     last: dict[tuple[str, str], dict[int, tuple[int, float]]] = {}
     for row in rows:
+        value = row_return(row)
+        if value is None:
+            continue
         seeds = last.setdefault((row["env"], row["method"]), {})
         step, seed = int(row["step"]), int(row["seed"])
         if step >= seeds.get(seed, (-1, 0.0))[0]:
-            seeds[seed] = (step, float(row["mean_return"]))
+            seeds[seed] = (step, value)
     envs = sorted({env for env, _ in last}, key=_env_order)
     present = {m for _, m in last}
     methods = [m for m in FINAL_METHODS if m in present] + sorted(present - set(FINAL_METHODS))

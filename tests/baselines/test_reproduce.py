@@ -562,6 +562,24 @@ def test_returns_table_lists_few_seeds_and_gives_quartiles_of_more(values, cell)
         assert cell == f"{q50:.1f} ({q25:.1f} to {q75:.1f})"
 
 
+def test_returns_table_ignores_rows_without_a_return():
+    """Empty or NaN returns are skipped, as the figure skips them; a seed of none is not."""
+    rows = [
+        {"env": "DoubleIntegrator", "method": "PPS", "seed": seed, "step": step, "mean_return": r}
+        for seed, step, r in [
+            (0, 0, "-1.0"),
+            (0, 5_000, "310.5"),
+            (0, 10_000, "nan"),  # the last evaluation of seed 0 has no return
+            (1, 0, "174.0"),
+            (1, 10_000, ""),
+            (2, 10_000, "nan"),  # seed 2 has no return at all
+        ]
+    ]
+    md = reproduce.returns_markdown(rows, PRESETS["paper"])
+    row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
+    assert row == "| 1D Double Integrator | 242.2 (2 seeds: 174.0, 310.5) |"
+
+
 def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path):
     out = tmp_path / "out"
     result = _run(out, "--collectors", "ddpg-sb2", "--workers", "1")
