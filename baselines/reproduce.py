@@ -105,12 +105,16 @@ Outputs, recomputed after every run from all cell files under the out dir (earli
 with other ``--envs``/``--seeds`` included): ``coverage.csv``,
 ``coverage.md`` (Table 1: median (IQR) over seeds, beside the paper's numbers),
 ``returns.csv`` (every learning curve point; ``kind`` ``direct`` or ``indirect``),
-``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed, and a
+``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed/busy, and a
 summary of each earlier invocation in ``earlier_runs``) and the
 figures of :mod:`baselines.plots` (``learning_curves.png``, ``coverage_heatmap.png``, PPS
 trees); a figure that cannot be drawn is a warning, not a failure. Invocations into one
 out dir with other ``--envs``/``--seeds`` can run side by side: each writes these outputs
 under a lock on the out dir (``.outputs.lock``), so none is lost from ``earlier_runs``.
+Each cell is locked while it runs (``<out>/.locks/``): an invocation whose selection
+overlaps a running one's leaves the cells that one holds, and the offline cells on
+their datasets, to it (``busy``; exit status 1, as the selection did not finish here),
+and skips a cell that one finished meanwhile.
 """
 
 from __future__ import annotations
@@ -131,12 +135,12 @@ import statistics
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from baselines.cli_common import (
     OneLineParser,
@@ -1129,10 +1133,54 @@ class StageReport:
     wall_s: float = 0.0
     worker_s: float = 0.0
     failures: list[dict[str, str]] = field(default_factory=list)
+    busy: list[str] = field(default_factory=list)
+    """Cells not run because another invocation held them (:func:`_try_cell_lock`)."""
 
 
 def _say(text: str) -> None:
     print(text, flush=True)
+
+
+CELL_LOCKS = ".locks"
+"""The directory of an out dir that holds the cells' lock files (:func:`_try_cell_lock`)."""
+
+
+def _cell_lock_path(out: Path, cell: Cell) -> Path:
+    return out / CELL_LOCKS / cell.stage / cell.env / f"{cell.name}.lock"
+
+
+def _try_cell_lock(out: Path, cell: Cell) -> tuple[IO[str] | None, str]:
+    """Take ``cell`` for this invocation, without waiting.
+
+    An advisory ``flock`` on ``<out>/.locks/<stage>/<env>/<cell>.lock``, held by the
+    driver while the cell runs and released when it ends, or when the driver exits
+    however it exits. Two invocations into one out dir (side by side, or a second one
+    started by mistake) so never run one cell twice, which would write its dataset and
+    files twice at once. Where there is no ``flock`` (Windows) every cell is free.
+
+    Returns:
+        ``(the open lock file, "")``; close it to release the cell. Or ``(None, holder)``
+        where another process holds it: ``holder`` is what it wrote, ``pid N on HOST``.
+    """
+    path = _cell_lock_path(out, cell)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle = open(path, "a+")  # noqa: SIM115 - held while the cell runs
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return handle, ""
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        return None, holder
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f"pid {os.getpid()} on {platform.node()}\n")
+    handle.flush()
+    return handle, ""
 
 
 def run_cells(
@@ -1142,11 +1190,15 @@ def run_cells(
     get_executor: Callable[[], Any],
     report: StageReport,
     title: str,
+    finished: Callable[[Cell], bool] | None = None,
 ) -> dict[Cell, dict[str, Any]]:
     """Run ``cells`` longest first, at most ``executor.workers`` at a time.
 
     Failures are printed in one line each and recorded in ``report``; the other cells go
-    on.
+    on. Each cell is locked while it runs (:func:`_try_cell_lock`): one that another
+    invocation holds is not run here (``report.busy``), and one that ``finished`` says
+    is done once its lock is taken (default :func:`is_finished`: another invocation
+    finished it since the to-do list was made) is skipped.
 
     Returns:
         The results of the cells that finished.
@@ -1162,43 +1214,98 @@ def run_cells(
         f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
         f"{_minutes(wall)} {_rates_note(speed, getattr(executor, 'speed_given', False))}"
     )
+    if finished is None:
+        finished = functools.partial(is_finished, out)
     results: dict[Cell, dict[str, Any]] = {}
     running: dict[Any, Cell] = {}
+    locks: dict[Cell, IO[str]] = {}
     n_done = 0
-    while queue or running:
-        while queue and len(running) < executor.workers:
-            cell = queue.pop(0)
-            error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
-            running[executor.submit(preset, cell, out)] = cell
-            _say(f"[{title}] started {cell.label} ({_minutes(secs[cell])})")
-        for handle, result, exc in executor.wait(list(running)):
-            cell = running.pop(handle)
-            n_done += 1
-            if exc is not None:
-                report.failed += 1
-                message = _one_line(exc)
-                report.failures.append({"cell": cell.label, "error": message})
-                err = error_path(out, cell)
-                where = f" (traceback: {err})" if err.is_file() else ""
-                print(
-                    f"{PROG}: cell {cell.label} failed: {message}{where}",
-                    file=sys.stderr,
-                    flush=True,
+    try:
+        while queue or running:
+            while queue and len(running) < executor.workers:
+                cell = queue.pop(0)
+                if not _take_cell(out, cell, finished, report, title, locks):
+                    n_done += 1
+                    continue
+                error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
+                running[executor.submit(preset, cell, out)] = cell
+                _say(f"[{title}] started {cell.label} ({_minutes(secs[cell])})")
+            if running:
+                n_done += _collect_finished(
+                    executor, running, locks, results, report, out, title, n_done, len(cells)
                 )
-                continue
-            results[cell] = result
-            report.done += 1
-            report.worker_s += float(result.get("wall_s", 0.0))
-            extra = ""
-            if result.get("coverage") is not None:
-                extra = f", coverage {result['coverage']:.1f} %"
-            elif "final_return" in result:
-                extra = f", final return {result['final_return']:.4g}"
-            _say(
-                f"[{title} {n_done}/{len(cells)}] {cell.label} done in "
-                f"{result.get('wall_s', 0.0):.1f} s{extra}"
-            )
+    finally:
+        for lock in locks.values():
+            lock.close()
     return results
+
+
+def _take_cell(
+    out: Path,
+    cell: Cell,
+    finished: Callable[[Cell], bool],
+    report: StageReport,
+    title: str,
+    locks: dict[Cell, IO[str]],
+) -> bool:
+    """Lock ``cell`` into ``locks`` for :func:`run_cells`; ``False`` where it is not to run."""
+    lock, holder = _try_cell_lock(out, cell)
+    if lock is None:
+        report.busy.append(cell.label)
+        _say(f"[{title}] {cell.label} is running in another invocation ({holder}): not run here")
+        return False
+    if finished(cell):
+        lock.close()
+        report.skipped += 1
+        _say(f"[{title}] {cell.label} was finished by another invocation meanwhile: skipped")
+        return False
+    locks[cell] = lock
+    return True
+
+
+def _collect_finished(
+    executor: Any,
+    running: dict[Any, Cell],
+    locks: dict[Cell, IO[str]],
+    results: dict[Cell, dict[str, Any]],
+    report: StageReport,
+    out: Path,
+    title: str,
+    n_done: int,
+    n_cells: int,
+) -> int:
+    """Wait for running cells, release and report them; returns how many ended."""
+    ended = 0
+    for handle, result, exc in executor.wait(list(running)):
+        cell = running.pop(handle)
+        locks.pop(cell).close()
+        ended += 1
+        n_done += 1
+        if exc is not None:
+            report.failed += 1
+            message = _one_line(exc)
+            report.failures.append({"cell": cell.label, "error": message})
+            err = error_path(out, cell)
+            where = f" (traceback: {err})" if err.is_file() else ""
+            print(
+                f"{PROG}: cell {cell.label} failed: {message}{where}",
+                file=sys.stderr,
+                flush=True,
+            )
+            continue
+        results[cell] = result
+        report.done += 1
+        report.worker_s += float(result.get("wall_s", 0.0))
+        extra = ""
+        if result.get("coverage") is not None:
+            extra = f", coverage {result['coverage']:.1f} %"
+        elif "final_return" in result:
+            extra = f", final return {result['final_return']:.4g}"
+        _say(
+            f"[{title} {n_done}/{n_cells}] {cell.label} done in "
+            f"{result.get('wall_s', 0.0):.1f} s{extra}"
+        )
+    return ended
 
 
 # --------------------------------------------------------------------------- outputs
@@ -1772,8 +1879,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.stage in ("collect", "all"):
             reports["collect"] = _collect_stage(preset, out, get_executor)
         if args.stage in ("offline", "all"):
-            failed_collect = {f["cell"] for f in reports.get("collect", StageReport()).failures}
-            reports["offline"] = _offline_stage(preset, out, get_executor, failed_collect)
+            collect = reports.get("collect", StageReport())
+            failed_collect = {f["cell"] for f in collect.failures}
+            reports["offline"] = _offline_stage(
+                preset, out, get_executor, failed_collect, set(collect.busy)
+            )
     except KeyboardInterrupt:
         if executor is not None:
             executor.close(cancel=True)
@@ -1789,6 +1899,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             draw_figures(out)
         outputs_s = time.perf_counter() - t0
         failed = sum(r.failed for r in reports.values())
+        busy = sum(len(r.busy) for r in reports.values())
         run_info = {
             "preset": dataclasses.asdict(preset),
             "stage": args.stage,
@@ -1811,15 +1922,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "done": sum(r.done for r in reports.values()),
                 "skipped": sum(r.skipped for r in reports.values()),
                 "failed": failed,
+                "busy": busy,
             },
         }
         _record_run(out, run_info)
     for name in ("coverage_md", "coverage_csv", "returns_csv"):
         _say(f"wrote {paths[name]}")
+    if busy:
+        _say(
+            f"{busy} cells not run: another invocation is running them or their datasets "
+            "(its outputs will hold them; a rerun after it runs what it left)"
+        )
     if failed:
         _say(f"{failed} cells failed; a rerun retries them")
-        return 1
-    return 0
+    return 1 if failed or busy else 0
 
 
 def _skip_message(title: str, skipped: int, total: int) -> None:
@@ -1838,9 +1954,25 @@ def _collect_stage(preset: Preset, out: Path, get_executor: Callable[[], Any]) -
     return report
 
 
+def _not_run_busy(report: StageReport, cell: Cell, what: str) -> None:
+    """Record an offline cell left alone because another invocation runs ``what``."""
+    report.busy.append(cell.label)
+    _say(f"[offline] {cell.label} not run: {what} is running in another invocation")
+
+
 def _offline_stage(
-    preset: Preset, out: Path, get_executor: Callable[[], Any], failed_collect: set[str]
+    preset: Preset,
+    out: Path,
+    get_executor: Callable[[], Any],
+    failed_collect: set[str],
+    busy_collect: Collection[str] = (),
 ) -> StageReport:
+    """The offline cells, after re-collecting the datasets the local root lacks.
+
+    ``failed_collect``/``busy_collect``: labels of the collect cells that failed, or that
+    another invocation was running, in this invocation's collect stage; the cells on
+    their datasets are not run.
+    """
     report = StageReport()
     start = time.perf_counter()
     cells = offline_cells(preset)
@@ -1849,7 +1981,9 @@ def _offline_stage(
     _skip_message("offline", report.skipped, report.cells)
     runnable = []
     for cell in todo:
-        if cell.collect_cell().label in failed_collect:
+        if cell.collect_cell().label in busy_collect:
+            _not_run_busy(report, cell, "its dataset's collect cell")
+        elif cell.collect_cell().label in failed_collect:
             report.failed += 1
             message = "not run: its dataset's collect cell failed"
             report.failures.append({"cell": cell.label, "error": message})
@@ -1864,7 +1998,15 @@ def _offline_stage(
         )
         old = {c: _read_json(collect_json_path(out, c)) for c in missing}
         sub = StageReport()
-        results = run_cells(missing, preset, out, get_executor, sub, "re-collect")
+        results = run_cells(
+            missing,
+            preset,
+            out,
+            get_executor,
+            sub,
+            "re-collect",
+            finished=lambda c: not _missing_datasets(preset, [c]),  # collected elsewhere
+        )
         report.recollected = sub.done
         report.worker_s += sub.worker_s
         for cell, result in results.items():
@@ -1882,8 +2024,12 @@ def _offline_stage(
             message = "not run: re-collecting its dataset failed"
             report.failures.append({"cell": cell.label, "error": message})
             print(f"{PROG}: cell {cell.label} failed: {message}", file=sys.stderr, flush=True)
+        for cell in [c for c in runnable if c.collect_cell().label in sub.busy]:
+            runnable.remove(cell)
+            _not_run_busy(report, cell, "re-collecting its dataset")
         report.failures += sub.failures
         report.failed += sub.failed
+        report.busy += sub.busy
     run_cells(runnable, preset, out, get_executor, report, "offline")
     report.wall_s = time.perf_counter() - start
     return report

@@ -137,8 +137,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
     assert {p: p.stat().st_mtime_ns for p in cells} == mtimes
     run = json.loads((out / "run.json").read_text())  # the first run is kept in summary
-    assert run["cells"] == {"done": 0, "skipped": 6, "failed": 0}
-    assert [r["cells"] for r in run["earlier_runs"]] == [{"done": 6, "skipped": 0, "failed": 0}]
+    assert run["cells"] == {"done": 0, "skipped": 6, "failed": 0, "busy": 0}
+    assert [r["cells"] for r in run["earlier_runs"]] == [
+        {"done": 6, "skipped": 0, "failed": 0, "busy": 0}
+    ]
     assert run["earlier_runs"][0]["workers"] == 2 and run["earlier_runs"][0]["wall_s"] > 0
     assert run["earlier_runs"][0]["speed"] == 1.0 and run["earlier_runs"][0]["speed_given"]
     assert run["machine"]["speed"] is None  # no cell ran: nothing was measured
@@ -443,6 +445,53 @@ def test_failing_cell_is_one_line_and_the_others_go_on(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "collect DoubleIntegrator/ddpg-s0 failed: ValueError: boom" in err[0]
     assert fake.order[-1].collector == "pps"  # longest first: the SB3 cells go before PPS
+
+
+def test_cell_another_invocation_holds_is_not_run(tmp_path, capsys):
+    """A locked cell is left to its holder; a cell finished meanwhile is skipped."""
+    cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("pps", "ddpg", "sac")]
+    held, holder = reproduce._try_cell_lock(tmp_path, cells[1])  # "another invocation"
+    assert held is not None and holder == ""
+    fake, report = _FakeExecutor(bad=set()), StageReport()
+    results = run_cells(cells, SMOKE, tmp_path, lambda: fake, report, "collect")
+    assert set(results) == {cells[0], cells[2]} and cells[1] not in fake.order
+    assert report.busy == [cells[1].label] and (report.done, report.failed) == (2, 0)
+    assert f"{cells[1].label} is running in another invocation (pid {os.getpid()} on " in (
+        capsys.readouterr().out
+    )
+    held.close()  # it ended: the cell is free, and the others were released
+    for cell in cells:
+        lock, _ = reproduce._try_cell_lock(tmp_path, cell)
+        assert lock is not None
+        lock.close()
+    fake, report = _FakeExecutor(bad=set()), StageReport()
+    run_cells(cells, SMOKE, tmp_path, lambda: fake, report, "collect", lambda c: c == cells[0])
+    assert fake.order == cells[1:] and (report.done, report.skipped) == (2, 1)
+    assert f"{cells[0].label} was finished by another invocation meanwhile" in (
+        capsys.readouterr().out
+    )
+
+
+def test_offline_cell_on_a_dataset_another_invocation_collects_is_not_run(tmp_path, monkeypatch):
+    """Its dataset's re-collect is held elsewhere: the cell waits for a rerun, not fails."""
+    pps = Cell("collect", "DoubleIntegrator", "pps", 0)
+    monkeypatch.setattr(
+        reproduce, "_missing_datasets", lambda preset, cells: [c.collect_cell() for c in cells]
+    )
+    held, _ = reproduce._try_cell_lock(tmp_path, pps)
+    fake = _FakeExecutor(bad=set())
+    try:
+        report = reproduce._offline_stage(SMOKE, tmp_path, lambda: fake, set())
+    finally:
+        held.close()
+    offline_pps = next(c for c in reproduce.offline_cells(SMOKE) if c.collector == "pps")
+    assert sorted(report.busy) == sorted([pps.label, offline_pps.label])
+    assert offline_pps not in fake.order and (report.failed, report.recollected) == (0, 2)
+    assert sorted(c.collector for c in fake.order if c.stage == "offline") == ["ddpg", "sac"]
+    # the same when this invocation's own collect stage found the collect cell held
+    fake = _FakeExecutor(bad=set())
+    report = reproduce._offline_stage(SMOKE, tmp_path, lambda: fake, set(), {pps.label})
+    assert report.busy == [offline_pps.label] and pps not in fake.order
 
 
 def test_ray_executor(tmp_path, monkeypatch):
