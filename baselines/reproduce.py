@@ -62,9 +62,10 @@ as the smoke test does so that its estimate does not depend on the machine it ru
 ``run.json`` then records ``machine.speed_given``. It changes the estimates only.
 
 When the quick preset was set, offline learners ran ~50 updates/s (d3rlpy's own batch
-sampler, before :class:`baselines.offline.TransitionTable`), and the suggested 10^4 collected steps
-*and* 10^4 offline updates would have cost ~243 worker-minutes, over the 200 budget; so
-quick trains 5,000 offline updates, and its committed results are of that setting.
+sampler, before :class:`baselines.offline.TransitionTable`), and the suggested 10^4
+collected steps *and* 10^4 offline updates would have cost ~243 worker-minutes, over the
+200 budget; so quick trains 5,000 offline updates, and its committed results are of that
+setting.
 
 Why one evaluation episode: the paper envs start every episode in one fixed state, and
 the evaluated policy is deterministic (SB3 ``predict(deterministic=True)``, d3rlpy's
