@@ -115,7 +115,9 @@ under a lock on the out dir (``.outputs.lock``), so none is lost from ``earlier_
 Each cell is locked while it runs (``<out>/.locks/``): an invocation whose selection
 overlaps a running one's leaves the cells that one holds, and the offline cells on
 their datasets, to it (``busy``; exit status 1, as the selection did not finish here),
-and skips a cell that one finished meanwhile.
+and skips a cell that one finished meanwhile. Ctrl-C or SIGTERM (``kill PID``; a grid
+started by ``nohup ... &`` in a script ignores SIGINT) stops the grid and terminates the
+workers of its running cells; finished cells are kept (exit status 130 or 143).
 """
 
 from __future__ import annotations
@@ -132,8 +134,10 @@ import logging
 import os
 import platform
 import re
+import signal
 import statistics
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
@@ -1015,10 +1019,26 @@ class LocalExecutor:
         return finished
 
     def close(self, cancel: bool = False) -> None:
-        """Shut the pool down (``cancel``: drop cells not started yet)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
-            self._pool = None
+        """Shut the pool down.
+
+        ``cancel`` (an interrupt): drop the cells not started yet and terminate the
+        workers of the running ones, which would otherwise go on without the driver and
+        its cell locks, and race a rerun that runs the same cells.
+        """
+        if self._pool is None:
+            return
+        if cancel:
+            terminate = getattr(self._pool, "terminate_workers", None)  # Python >= 3.14
+            if terminate is not None:
+                terminate()
+            else:
+                processes = list((getattr(self._pool, "_processes", None) or {}).values())
+                for process in processes:
+                    process.terminate()
+                for process in processes:
+                    process.join(timeout=30)
+        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        self._pool = None
 
 
 def _probe(address: str | None) -> None:
@@ -1876,6 +1896,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"preset {preset.name}: {len(envs)} envs x {len(preset.collectors)} collectors x "
         f"{len(seeds)} seeds, stage {args.stage}, out {out}"
     )
+    stopped_by: list[int] = []
+
+    def stop(signum: int, frame: Any) -> None:
+        stopped_by.append(signum)
+        raise KeyboardInterrupt
+
+    # `kill PID` (SIGTERM) stops a grid as Ctrl-C does: a grid started in the background
+    # by a non-interactive shell (`nohup ... &`) ignores SIGINT
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, stop) if in_main_thread else None
     try:
         if args.stage in ("collect", "all"):
             reports["collect"] = _collect_stage(preset, out, get_executor)
@@ -1888,7 +1918,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         if executor is not None:
             executor.close(cancel=True)
-        fail(PROG, "interrupted; finished cells are kept and a rerun resumes", 130)
+        code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
+        fail(PROG, "interrupted; finished cells are kept and a rerun resumes", code)
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, old_term)
     if executor is not None:
         executor.close()
 

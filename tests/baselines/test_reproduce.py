@@ -6,8 +6,11 @@ import csv
 import dataclasses
 import json
 import os
+import signal
 import subprocess
+import sys
 import threading
+import time
 from pathlib import Path
 
 import minari
@@ -26,7 +29,7 @@ from baselines.reproduce import (
     run_cells,
     schedule_seconds,
 )
-from tests.helpers import run_module
+from tests.helpers import REPO, popen, run_module
 
 SMOKE = PRESETS["smoke"]
 OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv", "returns.md")
@@ -492,6 +495,71 @@ def test_offline_cell_on_a_dataset_another_invocation_collects_is_not_run(tmp_pa
     fake = _FakeExecutor(bad=set())
     report = reproduce._offline_stage(SMOKE, tmp_path, lambda: fake, set(), {pps.label})
     assert report.busy == [offline_pps.label] and pps not in fake.order
+
+
+def _pool_workers(pid: int) -> list[int]:
+    """The live process-pool workers (``spawn_main``) whose parent is ``pid``."""
+    workers = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()  # state, ppid, ...
+        if int(fields[1]) == pid and fields[0] != "Z" and b"spawn_main" in cmdline:
+            workers.append(int(entry.name))
+    return workers
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
+def test_sigterm_stops_the_grid_and_its_running_cells(tmp_path):
+    """`kill PID` stops a grid as Ctrl-C does, and takes the running cells' workers along.
+
+    A grid started with `nohup ... &` ignores SIGINT, and a worker left running would
+    finish its cell without the driver's lock on it.
+    """
+    out = tmp_path / "out"
+    argv = ["--preset", "smoke", "--out-dir", str(out), "--collectors", "ddpg", "sac"]
+    proc = popen(
+        [sys.executable, "-m", "baselines.reproduce", *argv, "--workers", "2", "--no-figures"],
+        os.environ["MINARI_DATASETS_PATH"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 300
+        workers: list[int] = []
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            workers = _pool_workers(proc.pid)
+        assert len(workers) == 2, "the grid's two workers did not start"
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert stderr.strip().splitlines()[-1] == (
+        "python -m baselines.reproduce: error: interrupted; finished cells are kept and a "
+        "rerun resumes"
+    )
+    assert not [pid for pid in workers if _alive(pid)]  # terminated before the driver exited
+    assert "started collect DoubleIntegrator/" in stdout
+    time.sleep(5)  # a worker left running would end its smoke cell in seconds
+    assert not list((out / "cells").rglob("*.json"))
 
 
 def test_ray_executor(tmp_path, monkeypatch):
