@@ -1916,6 +1916,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 preset, out, get_executor, failed_collect, set(collect.busy)
             )
     except KeyboardInterrupt:
+        if in_main_thread:  # a second SIGTERM must not cut the clean-up short
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if executor is not None:
             executor.close(cancel=True)
         code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
