@@ -497,29 +497,34 @@ def test_offline_cell_on_a_dataset_another_invocation_collects_is_not_run(tmp_pa
     assert report.busy == [offline_pps.label] and pps not in fake.order
 
 
+def _state_and_parent(pid: int | str) -> tuple[str, int] | None:
+    """A process's state letter and parent pid from ``/proc``; ``None`` where it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return fields[0], int(fields[1])
+
+
+def _alive(pid: int) -> bool:
+    stat = _state_and_parent(pid)
+    return stat is not None and stat[0] != "Z"
+
+
 def _pool_workers(pid: int) -> list[int]:
     """The live process-pool workers (``spawn_main``) whose parent is ``pid``."""
     workers = []
     for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
+        stat = _state_and_parent(entry.name) if entry.name.isdigit() else None
+        if stat is None or stat[0] == "Z" or stat[1] != pid:
             continue
         try:
-            stat = (entry / "stat").read_text()
             cmdline = (entry / "cmdline").read_bytes()
         except OSError:
             continue
-        fields = stat.rsplit(")", 1)[1].split()  # state, ppid, ...
-        if int(fields[1]) == pid and fields[0] != "Z" and b"spawn_main" in cmdline:
+        if b"spawn_main" in cmdline:
             workers.append(int(entry.name))
     return workers
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
