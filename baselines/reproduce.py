@@ -973,7 +973,7 @@ class LocalExecutor:
         ``--machine-speed`` where ``speed_given``).
         """
         self.workers = workers
-        self.speed: float | None = speed
+        self.speed = speed
         self.speed_given = speed_given
         self._pool: Any = None
         self._pool_of: dict[Any, Any] = {}
@@ -1251,9 +1251,35 @@ def run_cells(
                 error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
                 running[executor.submit(preset, cell, out)] = cell
                 _say(f"[{title}] started {cell.label} ({_minutes(secs[cell])})")
-            if running:
-                n_done += _collect_finished(
-                    executor, running, locks, results, report, out, title, n_done, len(cells)
+            if not running:
+                continue
+            for handle, result, exc in executor.wait(list(running)):
+                cell = running.pop(handle)
+                locks.pop(cell).close()
+                n_done += 1
+                if exc is not None:
+                    report.failed += 1
+                    message = _one_line(exc)
+                    report.failures.append({"cell": cell.label, "error": message})
+                    err = error_path(out, cell)
+                    where = f" (traceback: {err})" if err.is_file() else ""
+                    print(
+                        f"{PROG}: cell {cell.label} failed: {message}{where}",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+                    continue
+                results[cell] = result
+                report.done += 1
+                report.worker_s += float(result.get("wall_s", 0.0))
+                extra = ""
+                if result.get("coverage") is not None:
+                    extra = f", coverage {result['coverage']:.1f} %"
+                elif "final_return" in result:
+                    extra = f", final return {result['final_return']:.4g}"
+                _say(
+                    f"[{title} {n_done}/{len(cells)}] {cell.label} done in "
+                    f"{result.get('wall_s', 0.0):.1f} s{extra}"
                 )
     finally:
         for lock in locks.values():
@@ -1282,51 +1308,6 @@ def _take_cell(
         return False
     locks[cell] = lock
     return True
-
-
-def _collect_finished(
-    executor: Any,
-    running: dict[Any, Cell],
-    locks: dict[Cell, IO[str]],
-    results: dict[Cell, dict[str, Any]],
-    report: StageReport,
-    out: Path,
-    title: str,
-    n_done: int,
-    n_cells: int,
-) -> int:
-    """Wait for running cells, release and report them; returns how many ended."""
-    ended = 0
-    for handle, result, exc in executor.wait(list(running)):
-        cell = running.pop(handle)
-        locks.pop(cell).close()
-        ended += 1
-        n_done += 1
-        if exc is not None:
-            report.failed += 1
-            message = _one_line(exc)
-            report.failures.append({"cell": cell.label, "error": message})
-            err = error_path(out, cell)
-            where = f" (traceback: {err})" if err.is_file() else ""
-            print(
-                f"{PROG}: cell {cell.label} failed: {message}{where}",
-                file=sys.stderr,
-                flush=True,
-            )
-            continue
-        results[cell] = result
-        report.done += 1
-        report.worker_s += float(result.get("wall_s", 0.0))
-        extra = ""
-        if result.get("coverage") is not None:
-            extra = f", coverage {result['coverage']:.1f} %"
-        elif "final_return" in result:
-            extra = f", final return {result['final_return']:.4g}"
-        _say(
-            f"[{title} {n_done}/{n_cells}] {cell.label} done in "
-            f"{result.get('wall_s', 0.0):.1f} s{extra}"
-        )
-    return ended
 
 
 # --------------------------------------------------------------------------- outputs
@@ -1829,11 +1810,11 @@ def _record_run(out: Path, run_info: dict[str, Any]) -> None:
     _atomic_json(out / "run.json", run_info)
 
 
-def _describe_speed(args: argparse.Namespace) -> tuple[float, bool]:
-    """The speed ``--describe`` scales by, and whether it was given (``--machine-speed``).
+def _speed(args: argparse.Namespace) -> tuple[float, bool]:
+    """The speed the estimates scale by, and whether it was given (``--machine-speed``).
 
-    Without ``--machine-speed``: this machine's, or 1 for Ray's cluster, whose machines
-    the driver cannot measure.
+    For ``--describe`` and the local executor alike. Without ``--machine-speed``: this
+    machine's, or 1 for Ray's cluster, whose machines the driver cannot measure.
     """
     if args.machine_speed is not None:
         return args.machine_speed, True
@@ -1845,7 +1826,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.describe and args.preset is None:
-        speed, given = _describe_speed(args)
+        speed, given = _speed(args)
         print("\n\n".join(describe(p, speed, given) for p in PRESETS.values()))
         return 0
     if args.preset is None:
@@ -1865,7 +1846,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = (args.out_dir or RESULTS_DIR / preset.name).resolve()
     if args.describe:
         workers = args.workers or os.cpu_count() or 1
-        speed, given = _describe_speed(args)
+        speed, given = _speed(args)
         progress = describe_progress(preset, out, args.stage, workers, speed, given)
         print(describe(preset, speed, given) + "\n\n" + progress)
         return 0
@@ -1883,12 +1864,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 except RuntimeError as exc:
                     fail(PROG, str(exc))
             else:
-                given = args.machine_speed is not None
-                executor = LocalExecutor(
-                    args.workers or os.cpu_count() or 1,
-                    args.machine_speed if given else machine_speed(),
-                    given,
-                )
+                executor = LocalExecutor(args.workers or os.cpu_count() or 1, *_speed(args))
         return executor
 
     reports: dict[str, StageReport] = {}
