@@ -83,6 +83,7 @@ from baselines.cli_common import (
 )
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
+from baselines.torch_threads import torch_on_threads
 from pps_explore import (
     Episode,
     check_new_dataset_id,
@@ -654,35 +655,36 @@ def _run(
     has_state = callable(getattr(base, "get_state", None))
     recorder = EpisodeRecorder(env, record_state=has_state, state_source=base)
 
-    old_threads = torch.get_num_threads()
-    if torch_threads is not None:
-        torch.set_num_threads(torch_threads)
     bar = None
-    try:
-        model = _build_model(
-            plan.algo, recorder, plan.seed, plan.policy_kwargs, plan.algo_kwargs, plan.noise_sigma
-        )
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=plan.steps,
-                unit="step",
-                unit_scale=True,
-                dynamic_ncols=True,
-                desc=f"{plan.algo.upper()} {plan.env_id}",
+    with torch_on_threads(torch_threads):
+        try:
+            model = _build_model(
+                plan.algo,
+                recorder,
+                plan.seed,
+                plan.policy_kwargs,
+                plan.algo_kwargs,
+                plan.noise_sigma,
             )
-        callbacks, points, timing = _callbacks(
-            model, eval_env, plan.eval_every, plan.eval_episodes, plan.eval_seed, bar
-        )
-        train_start = time.perf_counter()
-        model.learn(total_timesteps=plan.steps, callback=callbacks, progress_bar=False)
-        train_s = time.perf_counter() - train_start
-    finally:
-        if bar is not None:
-            bar.close()
-        if torch_threads is not None:
-            torch.set_num_threads(old_threads)
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(
+                    total=plan.steps,
+                    unit="step",
+                    unit_scale=True,
+                    dynamic_ncols=True,
+                    desc=f"{plan.algo.upper()} {plan.env_id}",
+                )
+            callbacks, points, timing = _callbacks(
+                model, eval_env, plan.eval_every, plan.eval_episodes, plan.eval_seed, bar
+            )
+            train_start = time.perf_counter()
+            model.learn(total_timesteps=plan.steps, callback=callbacks, progress_bar=False)
+            train_s = time.perf_counter() - train_start
+        finally:
+            if bar is not None:
+                bar.close()
 
     episodes = recorder.finish()
     total = sum(ep.total_steps for ep in episodes)

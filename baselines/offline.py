@@ -64,6 +64,7 @@ from baselines.cli_common import (
 )
 from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
+from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 
 __all__ = [
@@ -715,13 +716,10 @@ def _train(
     progress: bool,
     eval_seed: int,
 ) -> OfflineResult:
-    import torch
     from tqdm import tqdm
 
     start = time.perf_counter()
-    threads = torch.get_num_threads()
-    torch.set_num_threads(TORCH_THREADS)
-    try:
+    with torch_on_threads(TORCH_THREADS):
         learner = make_learner(
             learner_name, dataset, seed=seed, hidden=hidden, batch_size=batch_size
         )
@@ -813,8 +811,6 @@ def _train(
             "python": platform.python_version(),
             "machine": platform.machine(),
         }
-    finally:
-        torch.set_num_threads(threads)
     curve_path = write_curve(out, points)
     side = write_sidecar(curve_path, info)
     return OfflineResult(

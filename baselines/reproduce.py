@@ -155,6 +155,7 @@ from baselines.cli_common import (
     positive_int,
 )
 from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
+from baselines.torch_threads import torch_on_threads
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -575,16 +576,10 @@ def machine_speed() -> float:
     as long as the reference machine's (sharing it with test runs for part of the time;
     docs/reproduction.md).
     """
-    import torch
-
     from baselines.bench_throughput import gemm_gflops
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with torch_on_threads(1):
         gflops = statistics.median(gemm_gflops(seconds=0.1) for _ in range(3))
-    finally:
-        torch.set_num_threads(threads)
     return min(max(gflops / REFERENCE_GEMM_GFLOPS, 0.05), 20.0)
 
 

@@ -18,9 +18,7 @@ def minari_root(tmp_path_factory, monkeypatch):
 @pytest.fixture(scope="module")
 def one_torch_thread():
     """Torch on one thread for the module, as ``train_offline`` runs its learners."""
-    import torch
+    from baselines.torch_threads import torch_on_threads
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+    with torch_on_threads(1):
+        yield
