@@ -65,7 +65,7 @@ import os
 import sys
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -385,8 +385,12 @@ def _callbacks(
     eval_episodes: int,
     eval_seed: int,
     bar: Any,
+    on_eval: Callable[[CurvePoint], None] | None = None,
 ) -> tuple[list[Any], list[CurvePoint], dict[str, float]]:
-    """The evaluation callback (and a tqdm one if ``bar``); fills the returned list."""
+    """The evaluation callback (and a tqdm one if ``bar``); fills the returned list.
+
+    ``on_eval`` is called with each point as it is made.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
 
     points: list[CurvePoint] = []
@@ -407,6 +411,8 @@ def _callbacks(
             returns = evaluate(predict, eval_env, eval_episodes, eval_seed)
             points.append(CurvePoint(step=int(self.num_timesteps), returns=returns))
             timing["eval_s"] += time.perf_counter() - start
+            if on_eval is not None:
+                on_eval(points[-1])
 
         def _on_rollout_start(self) -> None:
             if self.num_timesteps % eval_every == 0 and (
@@ -576,6 +582,7 @@ def collect(
     progress: bool = False,
     keep_model: bool = False,
     torch_threads: int | None = 1,
+    on_eval: Callable[[CurvePoint], None] | None = None,
 ) -> CollectResult:
     """Train SB3 DDPG or SAC online and write every transition it saw as a Minari dataset.
 
@@ -605,6 +612,8 @@ def collect(
         keep_model: Return the trained model in :attr:`CollectResult.model`.
         torch_threads: torch intra-op threads while training (restored afterwards);
             ``None`` leaves torch's setting alone.
+        on_eval: Called with each learning-curve point as soon as it is evaluated (its
+            ``step`` counts the env steps so far), e.g. to report progress.
 
     Returns:
         A :class:`CollectResult`.
@@ -635,12 +644,23 @@ def collect(
         noise_sigma=noise_sigma,
     )
     return _run(
-        plan, started, progress=progress, keep_model=keep_model, torch_threads=torch_threads
+        plan,
+        started,
+        progress=progress,
+        keep_model=keep_model,
+        torch_threads=torch_threads,
+        on_eval=on_eval,
     )
 
 
 def _run(
-    plan: _Plan, started: float, *, progress: bool, keep_model: bool, torch_threads: int | None
+    plan: _Plan,
+    started: float,
+    *,
+    progress: bool,
+    keep_model: bool,
+    torch_threads: int | None,
+    on_eval: Callable[[CurvePoint], None] | None = None,
 ) -> CollectResult:
     """Train, record, evaluate, then write the dataset, the curve and its sidecar."""
     import_quietly()  # before SB3, which imports the legacy gym
@@ -677,7 +697,13 @@ def _run(
                     desc=f"{plan.algo.upper()} {plan.env_id}",
                 )
             callbacks, points, timing = _callbacks(
-                model, eval_env, plan.eval_every, plan.eval_episodes, plan.eval_seed, bar
+                model,
+                eval_env,
+                plan.eval_every,
+                plan.eval_episodes,
+                plan.eval_seed,
+                bar,
+                on_eval,
             )
             train_start = time.perf_counter()
             model.learn(total_timesteps=plan.steps, callback=callbacks, progress_bar=False)

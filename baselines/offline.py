@@ -45,7 +45,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -643,6 +643,7 @@ def train_offline(
     batch_size: int = BATCH_SIZE,
     progress: bool = False,
     eval_seed: int | None = None,
+    on_eval: Callable[[CurvePoint], None] | None = None,
 ) -> OfflineResult:
     """Train ``learner`` on the fixed dataset ``dataset_id`` and write its learning curve.
 
@@ -665,6 +666,8 @@ def train_offline(
         eval_seed: Evaluation episode ``i`` is reset with seed ``eval_seed + i`` at every
             evaluation; default ``seed`` (as ``baselines.collect`` does for the online
             curves).
+        on_eval: Called with each learning-curve point as soon as it is evaluated (its
+            ``step`` counts the learning steps so far), e.g. to report progress.
 
     Returns:
         The :class:`OfflineResult`.
@@ -699,6 +702,7 @@ def train_offline(
         batch_size=batch_size,
         progress=progress,
         eval_seed=int(seed if eval_seed is None else eval_seed),
+        on_eval=on_eval,
     )
 
 
@@ -715,6 +719,7 @@ def _train(
     batch_size: int,
     progress: bool,
     eval_seed: int,
+    on_eval: Callable[[CurvePoint], None] | None = None,
 ) -> OfflineResult:
     from tqdm import tqdm
 
@@ -729,7 +734,10 @@ def _train(
 
         def run_eval(step: int) -> CurvePoint:
             returns = evaluate(learner.predict, eval_env, eval_episodes, eval_seed)
-            return CurvePoint(step=step, returns=returns)
+            point = CurvePoint(step=step, returns=returns)
+            if on_eval is not None:
+                on_eval(point)
+            return point
 
         train_s = eval_s = 0.0
         t0 = time.perf_counter()

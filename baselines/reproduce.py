@@ -82,7 +82,10 @@ the same ``--envs``, ``--seeds``, ``--collectors``, ``--stage``) says beforehand
 finished and what the rest would cost (:func:`describe_progress`). Progress: each stage
 prints its cell count and estimated wall time (:func:`schedule_seconds` of the rates
 below), each cell a line when it starts (with its estimate) and one when it is done
-(with its wall time). A collect cell that runs always replaces its dataset
+(with its wall time), and every ``--progress-every`` minutes (default 10; 0: never) each
+running cell a line on how far it is: its phase, its steps done, the time left at its
+pace and its last evaluation's return (:mod:`baselines.cell_progress`; the workers
+report in ``<out>/.progress/``). A collect cell that runs always replaces its dataset
 (``overwrite=True``), so a half-finished earlier attempt does not block it. An offline
 cell whose dataset is not in the local Minari root (a fresh machine: datasets live in
 ``MINARI_DATASETS_PATH``, not in the repository) or has another size re-runs its collect
@@ -131,6 +134,7 @@ import importlib.util
 import io
 import json
 import logging
+import math
 import os
 import platform
 import re
@@ -147,9 +151,17 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import IO, Any
 
+from baselines.cell_progress import (
+    PROGRESS_DIR,
+    ProgressWriter,
+    minutes_text,
+    progress_line,
+    read_progress,
+)
 from baselines.cli_common import (
     OneLineParser,
     fail,
+    non_negative_float,
     non_negative_int,
     positive_float,
     positive_int,
@@ -471,6 +483,11 @@ def error_path(out: Path, cell: Cell) -> Path:
     return out / "errors" / cell.stage / cell.env / f"{cell.name}.txt"
 
 
+def progress_path(out: Path, cell: Cell) -> Path:
+    """Where a running cell's worker reports its progress (:mod:`baselines.cell_progress`)."""
+    return out / PROGRESS_DIR / cell.stage / cell.env / f"{cell.name}.json"
+
+
 def is_finished(out: Path, cell: Cell) -> bool:
     """Whether the cell's output files exist (they are written atomically)."""
     if cell.stage == "offline":
@@ -594,14 +611,6 @@ def _rates_note(speed: float, given: bool = False) -> str:
     return f"at the reference machine's measured rates x{speed:.2f} ({source})"
 
 
-def _minutes(seconds: float) -> str:
-    """``<1 min``, ``~12 min`` or ``~2.3 h``, for the progress lines."""
-    minutes = seconds / 60.0
-    if minutes < 1:
-        return "<1 min"
-    return f"~{minutes / 60.0:.1f} h" if minutes >= 90 else f"~{minutes:.0f} min"
-
-
 def describe(preset: Preset, speed: float = 1.0, speed_given: bool = False) -> str:
     """The preset's settings and estimated cost, for ``--describe``.
 
@@ -689,7 +698,7 @@ def describe_progress(
         )
     lines.append(
         f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
-        f"{_minutes(wall_s)} with {workers} workers, {_rates_note(speed, speed_given)}"
+        f"{minutes_text(wall_s)} with {workers} workers, {_rates_note(speed, speed_given)}"
     )
     return "\n".join(lines)
 
@@ -764,8 +773,19 @@ def _missing_datasets(preset: Preset, cells: Sequence[Cell]) -> list[Cell]:
     ]
 
 
-def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
-    """Run one collect cell and write its JSON (always replaces its dataset)."""
+def _collect(
+    preset: Preset,
+    cell: Cell,
+    out: Path,
+    progress: ProgressWriter | None = None,
+    phase: str = "collecting",
+) -> dict[str, Any]:
+    """Run one collect cell and write its JSON (always replaces its dataset).
+
+    ``progress`` hears of its env steps as the phase ``phase``.
+    """
+    progress = progress or ProgressWriter(None)
+    progress.start(phase, preset.collect_steps, "env steps")
     import warnings
 
     from pps_explore import resolve_env_id
@@ -792,7 +812,12 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
             try:
                 config = default_config(env_id, seed=cell.seed, sampler=sampler)
                 explorer = PlannerExplorer(env, config)
-                dataset = explorer.collect(preset.collect_steps, dataset_id=ds_id, overwrite=True)
+                dataset = explorer.collect(
+                    preset.collect_steps,
+                    dataset_id=ds_id,
+                    overwrite=True,
+                    progress=lambda _: progress.update(explorer.stats.transitions),
+                )
             finally:
                 env.close()
             result.update(
@@ -830,6 +855,7 @@ def _collect(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
                 algo_kwargs={**preset.algo_kwargs(), **(SB2_DDPG_KWARGS if sb2 else {})},
                 noise_sigma=SB2_DDPG_NOISE_SIGMA if sb2 else None,
                 torch_threads=1,
+                on_eval=progress.point,
             )
             result.update(
                 steps=res.steps,
@@ -858,8 +884,11 @@ def _same_but_wall_s(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> b
     }
 
 
-def _offline(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
+def _offline(
+    preset: Preset, cell: Cell, out: Path, progress: ProgressWriter | None = None
+) -> dict[str, Any]:
     """Run one offline cell (its collect cell first if the dataset is missing)."""
+    progress = progress or ProgressWriter(None)
     import warnings
 
     from baselines.offline import train_offline
@@ -868,8 +897,9 @@ def _offline(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
     ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
     recollected = False
     if not _dataset_ready(ds_id, preset.collect_steps):
-        _collect(preset, cell.collect_cell(), out)
+        _collect(preset, cell.collect_cell(), out, progress, "re-collecting its dataset")
         recollected = True
+    progress.start("training", preset.offline_steps, "updates")
     curve = offline_curve_path(out, cell)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -883,6 +913,7 @@ def _offline(preset: Preset, cell: Cell, out: Path) -> dict[str, Any]:
             out=curve,
             hidden=preset.offline_hidden,
             batch_size=preset.offline_batch_size,
+            on_eval=progress.point,
         )
     return {
         "curve": _rel(out, curve),
@@ -906,12 +937,15 @@ def run_cell(preset: Preset, cell: Cell, out_dir: str) -> dict[str, Any]:
     """
     out = Path(out_dir)
     err = error_path(out, cell)
+    progress = ProgressWriter(progress_path(out, cell))
     try:
-        result = (_offline if cell.stage == "offline" else _collect)(preset, cell, out)
+        result = (_offline if cell.stage == "offline" else _collect)(preset, cell, out, progress)
     except BaseException:
         with contextlib.suppress(OSError):
             _atomic_write(err, traceback.format_exc())
         raise
+    finally:
+        progress.close()
     err.unlink(missing_ok=True)
     return result
 
@@ -994,13 +1028,18 @@ class LocalExecutor:
         self._pool_of[future] = pool
         return future
 
-    def wait(self, handles: Sequence[Any]) -> list[tuple[Any, Any, BaseException | None]]:
-        """Block until one or more cells finished: ``(handle, result, error)`` each."""
+    def wait(
+        self, handles: Sequence[Any], timeout: float | None = None
+    ) -> list[tuple[Any, Any, BaseException | None]]:
+        """Block until one or more cells finished: ``(handle, result, error)`` each.
+
+        ``timeout``: return after this many seconds even if none finished (``[]``).
+        """
         from concurrent.futures import FIRST_COMPLETED
         from concurrent.futures import wait as wait_futures
         from concurrent.futures.process import BrokenProcessPool
 
-        done, _ = wait_futures(handles, return_when=FIRST_COMPLETED)
+        done, _ = wait_futures(handles, timeout=timeout, return_when=FIRST_COMPLETED)
         finished = []
         for fut in done:
             pool = self._pool_of.pop(fut, None)
@@ -1116,9 +1155,14 @@ class RayExecutor:
         self._running.add(ref)
         return ref
 
-    def wait(self, handles: Sequence[Any]) -> list[tuple[Any, Any, BaseException | None]]:
-        """Block until one cell finished: ``[(handle, result, error)]``."""
-        done, _ = self.ray.wait(list(handles), num_returns=1)
+    def wait(
+        self, handles: Sequence[Any], timeout: float | None = None
+    ) -> list[tuple[Any, Any, BaseException | None]]:
+        """Block until one cell finished: ``[(handle, result, error)]``.
+
+        ``timeout``: return after this many seconds even if none finished (``[]``).
+        """
+        done, _ = self.ray.wait(list(handles), num_returns=1, timeout=timeout)
         finished = []
         for ref in done:
             self._running.discard(ref)
@@ -1156,6 +1200,9 @@ class StageReport:
 def _say(text: str) -> None:
     print(text, flush=True)
 
+
+PROGRESS_EVERY_MIN = 10.0
+"""Default of ``--progress-every``: minutes between the progress lines on running cells."""
 
 CELL_LOCKS = ".locks"
 """The directory of an out dir that holds the cells' lock files (:func:`_try_cell_lock`)."""
@@ -1207,6 +1254,7 @@ def run_cells(
     report: StageReport,
     title: str,
     finished: Callable[[Cell], bool] | None = None,
+    progress_every: float | None = None,
 ) -> dict[Cell, dict[str, Any]]:
     """Run ``cells`` longest first, at most ``executor.workers`` at a time.
 
@@ -1214,7 +1262,9 @@ def run_cells(
     on. Each cell is locked while it runs (:func:`_try_cell_lock`): one that another
     invocation holds is not run here (``report.busy``), and one that ``finished`` says
     is done once its lock is taken (default :func:`is_finished`: another invocation
-    finished it since the to-do list was made) is skipped.
+    finished it since the to-do list was made) is skipped. Every ``progress_every``
+    seconds (``None`` or 0: never) each running cell gets a line on how far it is
+    (:func:`baselines.cell_progress.progress_line`).
 
     Returns:
         The results of the cells that finished.
@@ -1228,14 +1278,16 @@ def run_cells(
     wall = schedule_seconds(list(secs.values()), executor.workers)
     _say(
         f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
-        f"{_minutes(wall)} {_rates_note(speed, getattr(executor, 'speed_given', False))}"
+        f"{minutes_text(wall)} {_rates_note(speed, getattr(executor, 'speed_given', False))}"
     )
     if finished is None:
         finished = functools.partial(is_finished, out)
     results: dict[Cell, dict[str, Any]] = {}
     running: dict[Any, Cell] = {}
+    started: dict[Cell, float] = {}
     locks: dict[Cell, IO[str]] = {}
     n_done = 0
+    next_report = time.monotonic() + progress_every if progress_every else math.inf
     try:
         while queue or running:
             while queue and len(running) < executor.workers:
@@ -1244,12 +1296,25 @@ def run_cells(
                     n_done += 1
                     continue
                 error_path(out, cell).unlink(missing_ok=True)  # from an earlier failure
+                progress_path(out, cell).unlink(missing_ok=True)  # from a killed run
                 running[executor.submit(preset, cell, out)] = cell
-                _say(f"[{title}] started {cell.label} ({_minutes(secs[cell])})")
+                started[cell] = time.monotonic()
+                _say(f"[{title}] started {cell.label} ({minutes_text(secs[cell])})")
             if not running:
                 continue
-            for handle, result, exc in executor.wait(list(running)):
+            if time.monotonic() >= next_report:
+                for cell in running.values():
+                    line = progress_line(
+                        cell.label,
+                        read_progress(progress_path(out, cell)),
+                        time.monotonic() - started[cell],
+                    )
+                    _say(f"[{title}] {line}")
+                next_report = time.monotonic() + (progress_every or math.inf)
+            timeout = None if math.isinf(next_report) else max(0.0, next_report - time.monotonic())
+            for handle, result, exc in executor.wait(list(running), timeout=timeout):
                 cell = running.pop(handle)
+                started.pop(cell)
                 locks.pop(cell).close()
                 n_done += 1
                 if exc is not None:
@@ -1691,6 +1756,15 @@ def build_parser() -> argparse.ArgumentParser:
         "machine's (1), to scale the estimates by instead of measuring this machine's "
         "(e.g. a Ray cluster's, or 1 for the reference rates); it changes no result",
     )
+    parser.add_argument(
+        "--progress-every",
+        type=non_negative_float,
+        default=PROGRESS_EVERY_MIN,
+        metavar="MIN",
+        help="every MIN minutes, print how far each running cell is: its steps done, the "
+        f"time left at its pace, its last evaluation's return (default {PROGRESS_EVERY_MIN:g}; "
+        "0: never)",
+    )
     return parser
 
 
@@ -1877,14 +1951,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     # by a non-interactive shell (`nohup ... &`) ignores SIGINT
     in_main_thread = threading.current_thread() is threading.main_thread()
     old_term = signal.signal(signal.SIGTERM, stop) if in_main_thread else None
+    every = 60.0 * args.progress_every
     try:
         if args.stage in ("collect", "all"):
-            reports["collect"] = _collect_stage(preset, out, get_executor)
+            reports["collect"] = _collect_stage(preset, out, get_executor, every)
         if args.stage in ("offline", "all"):
             collect = reports.get("collect", StageReport())
             failed_collect = {f["cell"] for f in collect.failures}
             reports["offline"] = _offline_stage(
-                preset, out, get_executor, failed_collect, set(collect.busy)
+                preset, out, get_executor, failed_collect, set(collect.busy), every
             )
     except KeyboardInterrupt:
         if in_main_thread:  # a second SIGTERM must not cut the clean-up short
@@ -1950,14 +2025,19 @@ def _skip_message(title: str, skipped: int, total: int) -> None:
     _say(f"{title}: {skipped} of {total} cells already finished, skipped")
 
 
-def _collect_stage(preset: Preset, out: Path, get_executor: Callable[[], Any]) -> StageReport:
+def _collect_stage(
+    preset: Preset,
+    out: Path,
+    get_executor: Callable[[], Any],
+    progress_every: float | None = None,
+) -> StageReport:
     report = StageReport()
     start = time.perf_counter()
     cells = collect_cells(preset)
     todo = [c for c in cells if not is_finished(out, c)]
     report.cells, report.skipped = len(cells), len(cells) - len(todo)
     _skip_message("collect", report.skipped, report.cells)
-    run_cells(todo, preset, out, get_executor, report, "collect")
+    run_cells(todo, preset, out, get_executor, report, "collect", progress_every=progress_every)
     report.wall_s = time.perf_counter() - start
     return report
 
@@ -1974,12 +2054,13 @@ def _offline_stage(
     get_executor: Callable[[], Any],
     failed_collect: set[str],
     busy_collect: Collection[str] = (),
+    progress_every: float | None = None,
 ) -> StageReport:
     """The offline cells, after re-collecting the datasets the local root lacks.
 
     ``failed_collect``/``busy_collect``: labels of the collect cells that failed, or that
     another invocation was running, in this invocation's collect stage; the cells on
-    their datasets are not run.
+    their datasets are not run. ``progress_every``: as :func:`run_cells` takes it.
     """
     report = StageReport()
     start = time.perf_counter()
@@ -2014,6 +2095,7 @@ def _offline_stage(
             sub,
             "re-collect",
             finished=lambda c: not _missing_datasets(preset, [c]),  # collected elsewhere
+            progress_every=progress_every,
         )
         report.recollected = sub.done
         report.worker_s += sub.worker_s
@@ -2038,7 +2120,7 @@ def _offline_stage(
         report.failures += sub.failures
         report.failed += sub.failed
         report.busy += sub.busy
-    run_cells(runnable, preset, out, get_executor, report, "offline")
+    run_cells(runnable, preset, out, get_executor, report, "offline", progress_every=progress_every)
     report.wall_s = time.perf_counter() - start
     return report
 

@@ -200,7 +200,17 @@ def test_seeded_runs_are_deterministic(runs, tmp_path) -> None:
     def arrays(dataset_id):
         return _flat(_episodes(dataset_id))
 
-    again_sac = _tiny_run("sac", "DoubleIntegrator", SAC_STEPS, 0, tmp_path, dataset_id="re/sac-v0")
+    heard = []  # on_eval hears each point as it is made, and changes nothing
+    again_sac = _tiny_run(
+        "sac",
+        "DoubleIntegrator",
+        SAC_STEPS,
+        0,
+        tmp_path,
+        dataset_id="re/sac-v0",
+        on_eval=heard.append,
+    )
+    assert heard == list(again_sac.curve) and len(heard) > 2
     again_ddpg = _tiny_run("ddpg", WALK_ID, DDPG_STEPS, 0, tmp_path, dataset_id="re/ddpg-v0")
     other = _tiny_run("ddpg", WALK_ID, DDPG_STEPS, 1, tmp_path, dataset_id="re/ddpg1-v0")
     for first, second in ((runs["sac"], again_sac), (runs["ddpg"], again_ddpg)):

@@ -109,6 +109,20 @@ def test_smoke_run_writes_curve_and_sidecar(tiny_runs, learner) -> None:
     assert info["learner_hyperparameters"]["library"].split()[0] in ("d3rlpy", "stable-baselines3")
 
 
+def test_on_eval_hears_every_point_as_it_is_made(di_root, tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(di_root))
+    heard = []
+
+    def on_eval(point) -> None:  # the curve file is written at the end, after this
+        assert not (tmp_path / "c.csv").exists()
+        heard.append(point)
+
+    run = train_offline(
+        DI_ID, "d3rlpy-sac", 100, 0, out=tmp_path / "c.csv", on_eval=on_eval, **TINY
+    )
+    assert heard == list(run.points) and [p.step for p in heard] == [0, 50, 100]
+
+
 @pytest.mark.parametrize("learner", LEARNERS)
 def test_env_never_stepped_in_training_but_eval_env_is(tiny_runs, learner) -> None:
     run = tiny_runs[learner][0]

@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -17,6 +18,7 @@ import minari
 import pytest
 
 from baselines import reproduce
+from baselines.cell_progress import ProgressWriter
 from baselines.collect import SB2_DDPG_KWARGS
 from baselines.reproduce import (
     COVERAGE_FIELDS,
@@ -385,7 +387,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
         f"({minutes(collect[2:3])})",
         f"  offline      1 of 4 cells finished, 3 to run ({minutes(offline[1:])})",
         f"  remaining    {minutes(collect[2:] + offline[1:])}, "
-        + reproduce._minutes(
+        + reproduce.minutes_text(
             secs[collect[3]]
             + secs[collect[2]]
             + schedule_seconds([secs[c] for c in offline[1:]], 2)
@@ -428,7 +430,7 @@ class _FakeExecutor:
         self.order.append(cell)
         return cell
 
-    def wait(self, handles):
+    def wait(self, handles, timeout=None):
         cell = handles[0]
         if cell in self.bad:
             return [(cell, None, ValueError("boom\nsecond line"))]
@@ -448,6 +450,72 @@ def test_failing_cell_is_one_line_and_the_others_go_on(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "collect DoubleIntegrator/ddpg-s0 failed: ValueError: boom" in err[0]
     assert fake.order[-1].collector == "pps"  # longest first: the SB3 cells go before PPS
+
+
+class _SlowExecutor(_FakeExecutor):
+    """A fake whose cells run until ``waits`` waits have timed out, reporting progress."""
+
+    def __init__(self, out, waits):
+        super().__init__(bad=set())
+        self.out, self.waits, self.timeouts = out, waits, []
+
+    def submit(self, preset, cell, out):
+        assert not reproduce.progress_path(out, cell).exists()  # no stale report shown
+        writer = ProgressWriter(reproduce.progress_path(out, cell))
+        writer.start("collecting", 300, "env steps")
+        writer.update(150, 2.5)
+        return super().submit(preset, cell, out)
+
+    def wait(self, handles, timeout=None):
+        self.timeouts.append(timeout)
+        if len(self.timeouts) <= self.waits:
+            time.sleep(timeout)
+            return []
+        return super().wait(handles, timeout)
+
+
+def test_running_cells_report_their_progress(tmp_path, capsys):
+    cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("ddpg", "sac")]
+    stale = reproduce.progress_path(tmp_path, cells[0])
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")  # a killed run's: removed before the cell starts
+    slow = _SlowExecutor(tmp_path, waits=2)
+    report = StageReport()
+    run_cells(cells, SMOKE, tmp_path, lambda: slow, report, "collect", progress_every=0.2)
+    assert report.done == 2
+    assert all(t is not None and 0 <= t <= 0.2 for t in slow.timeouts)
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "150 of 300" in ln]
+    assert len(lines) == 4  # two reports (one per timed-out wait) of two running cells
+    assert lines[0] == (
+        "[collect] collect DoubleIntegrator/ddpg-s0: collecting, 150 of 300 env steps (50 %) "
+        "in <1 min, <1 min left at this pace; return 2.5 at step 150"
+    )
+    # without progress_every the executor is waited on without a timeout
+    again = _SlowExecutor(tmp_path, waits=0)
+    run_cells(cells, SMOKE, tmp_path, lambda: again, StageReport(), "collect")
+    assert again.timeouts and set(again.timeouts) == {None}
+    assert "150 of 300" not in capsys.readouterr().out
+
+
+def test_grid_prints_progress_lines_and_leaves_no_progress_files(tmp_path):
+    out = tmp_path / "out"
+    argv = ["--collectors", "ddpg", "--stage", "collect", "--no-figures"]
+    result = _run(out, *argv, "--progress-every", "0.001")  # every 60 ms
+    assert result.returncode == 0, result.stderr
+    lines = [ln for ln in result.stdout.splitlines() if ln.startswith("[collect] collect ")]
+    label = "collect DoubleIntegrator/ddpg-s0"
+    assert all(ln.startswith(f"[collect] {label}: ") for ln in lines)
+    progress = [ln for ln in lines if "; return " in ln]
+    assert progress, result.stdout
+    assert re.fullmatch(
+        rf"\[collect\] {label}: collecting, \d+ of 300 env steps \(\d+ %\) in <1 min"
+        r"(, <1 min left at this pace)?; return -?\d[\d.e+-]* at step (0|100|200|300)",
+        progress[0],
+    ), progress[0]
+    assert not list(out.glob(".progress/**/*.json"))
+    quiet = _run(out, *argv, "--seeds", "1", "--progress-every", "0")
+    assert quiet.returncode == 0, quiet.stderr
+    assert not [ln for ln in quiet.stdout.splitlines() if "env steps" in ln]
 
 
 def test_cell_another_invocation_holds_is_not_run(tmp_path, capsys):
