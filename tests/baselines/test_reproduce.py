@@ -196,6 +196,9 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
         (["--preset", "smoke", "--machine-speed", "0"], "must be a positive number, got '0'"),
         (["--preset", "smoke", "--machine-speed", "nan"], "must be a positive number"),
         (["--preset", "smoke", "--machine-speed", "fast"], "must be a number, got 'fast'"),
+        (["--preset", "smoke", "--progress-every", "-1"], "--progress-every: expected a finite"),
+        (["--preset", "smoke", "--progress-every", "inf"], "number >= 0, got 'inf'"),
+        (["--preset", "smoke", "--progress-every", "often"], "expected a number >= 0, got 'often'"),
         ([], "--preset"),
     ],
 )
