@@ -638,6 +638,10 @@ def test_sigterm_stops_the_grid_and_its_running_cells(tmp_path):
     assert not list((out / "cells").rglob("*.json"))
 
 
+# ray.init starts its processes with subprocess (fork, then exec at once in the child),
+# and JAX, imported by pps_explore, warns at every fork; exec leaves no JAX thread to
+# deadlock, so the warning says nothing about this test.
+@pytest.mark.filterwarnings(r"ignore:os\.fork\(\) was called:RuntimeWarning")
 def test_ray_executor(tmp_path, monkeypatch):
     # Keep the local Ray instance on the loopback address (read when ray is imported).
     monkeypatch.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
