@@ -725,6 +725,13 @@ def init_worker() -> None:
         import structlog
 
         structlog.configure(wrapper_class=structlog.make_filtering_bound_logger(logging.WARNING))
+    # The workers draw no bars, but a tqdm instance (the offline learners' disabled one)
+    # makes tqdm's default write lock, a multiprocessing semaphore; a worker terminated by
+    # an interrupt leaves it to the resource tracker, which then warns of it on stderr,
+    # after the driver's one-line message.
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -1344,6 +1351,8 @@ def run_cells(
     finally:
         for lock in locks.values():
             lock.close()
+        for cell in running.values():  # interrupted: its worker is terminated, not cleaned up
+            progress_path(out, cell).unlink(missing_ok=True)
     return results
 
 

@@ -500,6 +500,22 @@ def test_running_cells_report_their_progress(tmp_path, capsys):
     assert "150 of 300" not in capsys.readouterr().out
 
 
+class _InterruptedExecutor(_SlowExecutor):
+    """Ctrl-C while the cells run (their workers, terminated, remove no file)."""
+
+    def wait(self, handles, timeout=None):
+        raise KeyboardInterrupt
+
+
+def test_interrupted_cells_leave_no_progress_file(tmp_path):
+    cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("ddpg", "sac")]
+    fake = _InterruptedExecutor(tmp_path, waits=0)
+    with pytest.raises(KeyboardInterrupt):
+        run_cells(cells, SMOKE, tmp_path, lambda: fake, StageReport(), "collect")
+    assert fake.order == cells  # both started, and so wrote their progress
+    assert not list(tmp_path.glob(".progress/**/*.json"))
+
+
 def test_grid_prints_progress_lines_and_leaves_no_progress_files(tmp_path):
     out = tmp_path / "out"
     argv = ["--collectors", "ddpg", "--stage", "collect", "--no-figures"]
@@ -661,6 +677,36 @@ def test_ray_executor(tmp_path, monkeypatch):
         _check_outputs(out)
     finally:
         ray.shutdown()
+
+
+def _semaphores_of_a_disabled_bar(init: bool) -> list[str]:
+    """In a spawned process: the resources a disabled tqdm bar registers for clean-up."""
+    import multiprocessing.resource_tracker as tracker
+
+    seen: list[str] = []
+    tracker.register = lambda name, rtype: seen.append(rtype)
+    if init:
+        reproduce.init_worker()
+    from tqdm import tqdm
+
+    tqdm(total=1, disable=True).close()
+    return seen
+
+
+@pytest.mark.parametrize("init", [False, True])
+def test_workers_bars_make_no_semaphore_an_interrupt_would_leak(init):
+    """A worker's bars make no semaphore for an interrupt to leak.
+
+    The offline learners' disabled bar made tqdm's multiprocessing lock in a worker; an
+    interrupt terminates the worker, and the resource tracker then printed a warning
+    about the leaked semaphore after the driver's one-line message.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        seen = pool.submit(_semaphores_of_a_disabled_bar, init).result(timeout=120)
+    assert seen == ([] if init else ["semaphore"])  # the default would leak; ours does not
 
 
 def test_run_cell_leaves_its_traceback(tmp_path):
