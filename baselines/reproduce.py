@@ -182,6 +182,7 @@ __all__ = [
     "Preset",
     "build_parser",
     "collect_cells",
+    "cpu_info",
     "describe_progress",
     "estimate",
     "main",
@@ -1689,7 +1690,31 @@ def _machine() -> dict[str, Any]:
         "processor": platform.processor(),
         "python": platform.python_version(),
         "cpu_count": os.cpu_count(),
+        **cpu_info(),
     }
+
+
+def cpu_info(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> dict[str, Any]:
+    """The CPU's model name and vector instruction sets, from Linux's ``/proc/cpuinfo``.
+
+    For ``run.json``: the Acrobot's PPS datasets depend on them (JAX compiles for the
+    CPU, PIQP loads its AVX2 or AVX-512 build; docs/getting-started.md), so a record
+    says which CPU made its datasets. ``{}`` where the file cannot be read.
+
+    Returns:
+        ``{"cpu_model": str, "cpu_vector_flags": [sorted avx*, fma, sse4* flags]}``.
+    """
+    try:
+        lines = Path(cpuinfo).read_text().splitlines()
+    except OSError:
+        return {}
+    fields: dict[str, str] = {}
+    for line in lines:
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip(), value.strip())
+    flags = set(fields.get("flags", "").split())
+    vector = sorted(f for f in flags if f.startswith(("avx", "sse4")) or f == "fma")
+    return {"cpu_model": fields.get("model name", ""), "cpu_vector_flags": vector}
 
 
 # --------------------------------------------------------------------------- CLI
