@@ -19,7 +19,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +75,8 @@ class ProgressWriter:
 
     Args:
         path: The progress file.
-        min_interval_s: :meth:`update` writes at most this often unless forced.
+        min_interval_s: :meth:`update` writes at most this often, but an evaluation at
+            once.
         clock: Seconds since the epoch (tests pass their own).
     """
 
@@ -98,7 +99,7 @@ class ProgressWriter:
         self._progress = Progress(phase, unit, 0, int(total), now, now)
         self._write()
 
-    def update(self, done: int, eval_return: float | None = None, *, force: bool = False) -> None:
+    def update(self, done: int, eval_return: float | None = None) -> None:
         """``done`` steps of the phase so far; ``eval_return``: an evaluation at ``done``."""
         if self._progress is None:
             return
@@ -106,8 +107,8 @@ class ProgressWriter:
         changes: dict[str, Any] = {"done": int(done), "time": now}
         if eval_return is not None:
             changes.update(eval_step=int(done), eval_return=float(eval_return))
-        self._progress = Progress(**{**asdict(self._progress), **changes})
-        if force or eval_return is not None or now - self._written >= self.min_interval_s:
+        self._progress = replace(self._progress, **changes)
+        if eval_return is not None or now - self._written >= self.min_interval_s:
             self._write()
 
     def point(self, point: Any) -> None:

@@ -785,14 +785,13 @@ def _collect(
     preset: Preset,
     cell: Cell,
     out: Path,
-    progress: ProgressWriter | None = None,
+    progress: ProgressWriter,
     phase: str = "collecting",
 ) -> dict[str, Any]:
     """Run one collect cell and write its JSON (always replaces its dataset).
 
     ``progress`` hears of its env steps as the phase ``phase``.
     """
-    progress = progress or ProgressWriter(None)
     progress.start(phase, preset.collect_steps, "env steps")
     import warnings
 
@@ -892,11 +891,8 @@ def _same_but_wall_s(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> b
     }
 
 
-def _offline(
-    preset: Preset, cell: Cell, out: Path, progress: ProgressWriter | None = None
-) -> dict[str, Any]:
+def _offline(preset: Preset, cell: Cell, out: Path, progress: ProgressWriter) -> dict[str, Any]:
     """Run one offline cell (its collect cell first if the dataset is missing)."""
-    progress = progress or ProgressWriter(None)
     import warnings
 
     from baselines.offline import train_offline
@@ -1295,7 +1291,8 @@ def run_cells(
     started: dict[Cell, float] = {}
     locks: dict[Cell, IO[str]] = {}
     n_done = 0
-    next_report = time.monotonic() + progress_every if progress_every else math.inf
+    every = progress_every or math.inf  # seconds between the progress lines
+    next_report = time.monotonic() + every
     try:
         while queue or running:
             while queue and len(running) < executor.workers:
@@ -1318,7 +1315,7 @@ def run_cells(
                         time.monotonic() - started[cell],
                     )
                     _say(f"[{title}] {line}")
-                next_report = time.monotonic() + (progress_every or math.inf)
+                next_report = time.monotonic() + every
             timeout = None if math.isinf(next_report) else max(0.0, next_report - time.monotonic())
             for handle, result, exc in executor.wait(list(running), timeout=timeout):
                 cell = running.pop(handle)
