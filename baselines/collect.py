@@ -92,6 +92,7 @@ from pps_explore import (
     resolve_env_id,
     write_dataset,
 )
+from pps_explore.provenance import machine_info
 
 __all__ = [
     "ALGORITHMS",
@@ -746,6 +747,7 @@ def _run(
         "sb3_version": stable_baselines3.__version__,
         "torch_version": torch.__version__,
         "torch_threads": torch_threads,
+        "machine": machine_info(),
     }
     eval_info = {"every": plan.eval_every, "episodes": plan.eval_episodes, "seed": plan.eval_seed}
     with warnings.catch_warnings():

@@ -147,7 +147,6 @@ import traceback
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import IO, Any
 
@@ -168,6 +167,7 @@ from baselines.cli_common import (
 )
 from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
 from baselines.torch_threads import torch_on_threads
+from pps_explore.provenance import machine_info, package_versions
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -182,7 +182,6 @@ __all__ = [
     "Preset",
     "build_parser",
     "collect_cells",
-    "cpu_info",
     "describe_progress",
     "estimate",
     "main",
@@ -1671,47 +1670,13 @@ def draw_figures(out: Path) -> None:
 
 
 def _versions() -> dict[str, str]:
-    found = {}
-    for pkg in ("pps-explore", "stable-baselines3", "d3rlpy", "torch", "minari", "ray"):
-        try:
-            found[pkg] = version(pkg)
-        except PackageNotFoundError:
-            found[pkg] = "not installed"
-    return found
+    return package_versions(
+        ("pps-explore", "stable-baselines3", "d3rlpy", "torch", "minari", "ray")
+    )
 
 
 def _machine() -> dict[str, Any]:
-    return {
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "processor": platform.processor(),
-        "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        **cpu_info(),
-    }
-
-
-def cpu_info(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> dict[str, Any]:
-    """The CPU's model name and vector instruction sets, from Linux's ``/proc/cpuinfo``.
-
-    For ``run.json``: the Acrobot's PPS datasets depend on them (JAX compiles for the
-    CPU, PIQP loads its AVX2 or AVX-512 build; docs/getting-started.md), so a record
-    says which CPU made its datasets. ``{}`` where the file cannot be read.
-
-    Returns:
-        ``{"cpu_model": str, "cpu_vector_flags": [sorted avx*, fma, sse4* flags]}``.
-    """
-    try:
-        lines = Path(cpuinfo).read_text().splitlines()
-    except OSError:
-        return {}
-    fields: dict[str, str] = {}
-    for line in lines:
-        key, _, value = line.partition(":")
-        fields.setdefault(key.strip(), value.strip())
-    flags = set(fields.get("flags", "").split())
-    vector = sorted(f for f in flags if f.startswith(("avx", "sse4")) or f == "fma")
-    return {"cpu_model": fields.get("model name", ""), "cpu_vector_flags": vector}
+    return {**machine_info(), "processor": platform.processor()}
 
 
 # --------------------------------------------------------------------------- CLI

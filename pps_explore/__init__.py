@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from pps_explore.explorer import PlannerExplorer, default_dataset_id
     from pps_explore.metrics import coverage
     from pps_explore.planning.config import PlannerConfig, default_config
+    from pps_explore.provenance import machine_info
 
 try:
     __version__ = version("pps-explore")
@@ -59,6 +60,7 @@ _LAZY = {
     "coverage": "pps_explore.metrics",
     "PlannerConfig": "pps_explore.planning.config",
     "default_config": "pps_explore.planning.config",
+    "machine_info": "pps_explore.provenance",
 }
 
 
@@ -95,6 +97,7 @@ __all__ = [
     "coverage",
     "default_dataset_id",
     "default_config",
+    "machine_info",
     "make_env",
     "require_linearizable",
     "resolve_env_id",

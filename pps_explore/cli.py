@@ -165,6 +165,22 @@ def validate_main(argv: list[str]) -> None:
         "Minari structure. Exits 1 and lists what differs if anything does.",
     )
     parser.add_argument("dataset_id", help="Minari dataset id, e.g. pps/acrobot-cont/aqr-rrt-v0")
+    exactness = parser.add_mutually_exclusive_group()
+    exactness.add_argument(
+        "--tolerance",
+        type=_tolerance,
+        default=None,
+        help="relative and absolute tolerance of observations, states and rewards "
+        "(default: bit for bit where the dataset says it was made on this kind of machine, "
+        "1e-9 where it was made on another or does not say)",
+    )
+    exactness.add_argument(
+        "--exact",
+        action="store_const",
+        const=0.0,
+        dest="tolerance",
+        help="insist on bit-for-bit equality (--tolerance 0)",
+    )
     args = parser.parse_args(argv)
 
     import minari
@@ -180,18 +196,55 @@ def validate_main(argv: list[str]) -> None:
             )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            report = validate_dataset(minari.load_dataset(args.dataset_id))
+            report = validate_dataset(
+                minari.load_dataset(args.dataset_id), tolerance=args.tolerance
+            )
     except (OSError, ValueError, TypeError) as exc:
         _fail(f"cannot validate {args.dataset_id!r}: {str(exc).splitlines()[0]}")
+    how = _replay_how(report, chosen=args.tolerance is not None)
     if report.ok:
         print(
             f"ok: {args.dataset_id}: {report.transitions} transitions in {report.episodes} "
-            "episodes replay exactly"
+            f"episodes replay {how}"
         )
         return
     for line in report.problems:
         print(f"{args.dataset_id}: {line}", file=sys.stderr)
+    print(f"{args.dataset_id}: checked to replay {how}", file=sys.stderr)
     raise SystemExit(1)
+
+
+def _tolerance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--tolerance must be a number >= 0 such as 1e-9, got {text!r}"
+        ) from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(
+            f"--tolerance must be a number >= 0 such as 1e-9, got {text!r}"
+        )
+    return value
+
+
+def _replay_how(report: Any, *, chosen: bool) -> str:
+    """How the replay was compared, and why, for ``validate``'s last line."""
+    if report.tolerance == 0:
+        how = "exactly"
+    elif report.largest_difference == 0:
+        how = f"to within {report.tolerance:g} (in fact bit for bit)"
+    else:
+        how = f"to within {report.tolerance:g} (largest difference {report.largest_difference:.2g})"
+    if report.machine_differences is None:
+        where = "the dataset does not record the machine it was made on"
+    elif report.machine_differences:
+        where = "it was made on another kind of machine: " + ", ".join(report.machine_differences)
+    else:
+        return how
+    if chosen:
+        return f"{how}; {where}"
+    return f"{how}, not bit for bit: {where} (--exact to insist)"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -31,6 +31,7 @@ from pps_explore.data.writer import (
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
+from pps_explore.provenance import machine_info
 
 ALGORITHM_NAME = "AQR-RRT"
 CODE_PERMALINK = "https://github.com/pps-explore/pps-explore"
@@ -351,6 +352,7 @@ class PlannerExplorer:
             "planner_stats": self.stats.to_dict(),
             "state_space_low": np.asarray(self.base.state_space.low).tolist(),
             "state_space_high": np.asarray(self.base.state_space.high).tolist(),
+            "machine": machine_info(),
         }
         self.timings["coverage_s"] = time.perf_counter() - start
         start = time.perf_counter()

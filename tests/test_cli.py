@@ -1,5 +1,6 @@
 """The ``pps-explore`` command, run as a subprocess the way a user types it."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -147,6 +148,25 @@ def test_validate_accepts_a_dataset_and_names_what_differs(minari_root) -> None:
     ok = _run(["validate", "val/mc/x-v0"], minari_root)
     assert ok.returncode == 0, ok.stderr
     assert "400 transitions" in ok.stdout and "replay exactly" in ok.stdout
+    assert ok.stdout.count("\n") == 1  # made here: nothing to explain
+
+    meta_path = minari_root / "val/mc/x-v0/data/metadata.json"
+    made_here = meta_path.read_text()
+    meta = json.loads(made_here)
+    meta["machine"]["cpu_model"] = "Another CPU"  # as if made on another kind of machine
+    meta_path.write_text(json.dumps(meta))
+    elsewhere = _run(["validate", "val/mc/x-v0"], minari_root)
+    assert elsewhere.returncode == 0, elsewhere.stderr
+    assert "replay to within 1e-09 (in fact bit for bit), not bit for bit: it was made on " in (
+        elsewhere.stdout
+    )
+    assert "cpu_model 'Another CPU' (here " in elsewhere.stdout
+    exact = _run(["validate", "val/mc/x-v0", "--exact"], minari_root)
+    assert exact.returncode == 0 and "replay exactly; it was made on another" in exact.stdout
+    for bad in (["--tolerance", "-1"], ["--tolerance", "x"], ["--exact", "--tolerance", "0"]):
+        wrong = _run(["validate", "val/mc/x-v0", *bad], minari_root)
+        assert wrong.returncode == 2 and len(wrong.stderr.strip().splitlines()) == 1, bad
+    meta_path.write_text(made_here)
 
     path = minari_root / "val/mc/x-v0/data/main_data.hdf5"
     with h5py.File(path, "a") as f:
@@ -156,6 +176,7 @@ def test_validate_accepts_a_dataset_and_names_what_differs(minari_root) -> None:
     assert bad.returncode == 1
     assert "episode 3 step 2: observation differs" in bad.stderr
     assert "episode 5 step 0:" in bad.stderr and "reward" in bad.stderr
+    assert bad.stderr.splitlines()[-1] == "val/mc/x-v0: checked to replay exactly"
     assert "Traceback" not in bad.stderr
 
     missing = _run(["validate", "val/mc/nothing-v0"], minari_root)

@@ -5,6 +5,11 @@ on the dataset's own recovered env, reset once with the run's seed and seen thro
 :func:`~pps_explore.adapters.as_linearizable` (the env itself for the paper envs, the
 adapter for MuJoCo envs); the result must give back ``observations[t + 1]``,
 ``rewards[t]``, ``terminations[t]`` and ``infos["state"][t + 1]``.
+
+Bit for bit on the kind of machine that made the dataset; elsewhere the last bits of a
+step may differ (JAX compiles the dynamics for the CPU it runs on), so a dataset made
+on another CPU or numerical stack, or one that does not say where it was made, is
+checked to within :data:`OTHER_MACHINE_TOLERANCE` unless told otherwise.
 """
 
 from __future__ import annotations
@@ -15,6 +20,15 @@ from typing import Any
 import numpy as np
 
 from pps_explore.adapters import as_linearizable
+from pps_explore.provenance import replay_differences
+
+OTHER_MACHINE_TOLERANCE = 1e-9
+"""Relative and absolute tolerance of a replay on another kind of machine.
+
+One env step on another CPU differs from the stored one by about 1e-16 (last bits, not
+compounded: every replayed step starts from the stored state); a wrong action, state
+or env differs by many orders of magnitude more.
+"""
 
 
 @dataclass
@@ -25,11 +39,20 @@ class ValidationReport:
         episodes: Episodes checked.
         transitions: Transitions replayed.
         problems: One line per problem found (empty when the dataset is valid).
+        tolerance: The tolerance the replay was checked to (0: bit for bit).
+        largest_difference: The largest absolute difference between a replayed and a
+            stored observation, state or reward.
+        machine_differences: How the machine the dataset was made on differs from
+            this one (:func:`~pps_explore.provenance.replay_differences`; ``None``:
+            the dataset does not say).
     """
 
     episodes: int = 0
     transitions: int = 0
     problems: list[str] = field(default_factory=list)
+    tolerance: float = 0.0
+    largest_difference: float = 0.0
+    machine_differences: list[str] | None = None
 
     @property
     def ok(self) -> bool:
@@ -37,20 +60,35 @@ class ValidationReport:
         return not self.problems
 
 
-def validate_dataset(dataset: Any, *, max_problems: int = 20) -> ValidationReport:
-    """Check the Minari structure and replay every stored transition exactly.
+def validate_dataset(
+    dataset: Any, *, tolerance: float | None = None, max_problems: int = 20
+) -> ValidationReport:
+    """Check the Minari structure and replay every stored transition.
 
     Args:
         dataset: A :class:`minari.MinariDataset` written by pps-explore (episodes
             with ``infos["state"]``).
+        tolerance: Relative and absolute tolerance of the observations, states and
+            rewards; ``0`` insists on bit-for-bit equality. ``None``: ``0`` where the
+            dataset's ``metadata["machine"]`` is this kind of machine,
+            :data:`OTHER_MACHINE_TOLERANCE` where it is another or not recorded.
         max_problems: Stop collecting after this many problems.
 
     Returns:
         The report.
+
+    Raises:
+        ValueError: A negative or non-finite ``tolerance``.
     """
-    report = ValidationReport()
+    if tolerance is not None and not (np.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
+    metadata = dataset.storage.metadata or {}
+    differences = replay_differences(metadata.get("machine"))
+    if tolerance is None:
+        tolerance = 0.0 if differences == [] else OTHER_MACHINE_TOLERANCE
+    report = ValidationReport(tolerance=float(tolerance), machine_differences=differences)
     recovered = dataset.recover_environment()
-    seed = (dataset.storage.metadata or {}).get("seed")
+    seed = metadata.get("seed")
     # the run's reset puts task parameters the state leaves out (Reacher's goal) in place
     recovered.reset(seed=None if seed is None else int(seed))
     env = as_linearizable(recovered)
@@ -58,6 +96,16 @@ def validate_dataset(dataset: Any, *, max_problems: int = 20) -> ValidationRepor
     def problem(text: str) -> bool:
         report.problems.append(text)
         return len(report.problems) >= max_problems
+
+    def close(replayed: Any, stored: Any) -> bool:
+        a, b = np.asarray(replayed), np.asarray(stored)
+        if a.shape != b.shape:
+            return False
+        if np.array_equal(a, b):
+            return True
+        gap = float(np.abs(a.astype(float) - b.astype(float)).max())
+        report.largest_difference = max(report.largest_difference, gap)
+        return bool(tolerance) and bool(np.allclose(a, b, rtol=tolerance, atol=tolerance))
 
     steps = 0
     for ep in dataset.iterate_episodes():
@@ -91,13 +139,14 @@ def validate_dataset(dataset: Any, *, max_problems: int = 20) -> ValidationRepor
             obs, reward, terminated, _, _ = env.step(ep.actions[t])
             report.transitions += 1
             diffs = []
-            if not np.array_equal(np.asarray(obs), ep.observations[t + 1]):
+            if not close(obs, ep.observations[t + 1]):
                 gap = np.abs(np.asarray(obs, dtype=float) - ep.observations[t + 1]).max()
                 diffs.append(f"observation differs by {gap:.3g}")
-            if not np.array_equal(env.get_state(), states[t + 1]):
-                diffs.append("state differs")
-            if reward != ep.rewards[t]:
-                diffs.append(f"reward {reward!r} != stored {ep.rewards[t]!r}")
+            if not close(env.get_state(), states[t + 1]):
+                gap = np.abs(np.asarray(env.get_state(), dtype=float) - states[t + 1]).max()
+                diffs.append(f"state differs by {gap:.3g}")
+            if not close(reward, ep.rewards[t]):
+                diffs.append(f"reward {float(reward)!r} != stored {float(ep.rewards[t])!r}")
             if bool(terminated) != bool(ep.terminations[t]):
                 diffs.append(f"terminated {bool(terminated)} != stored {bool(ep.terminations[t])}")
             if diffs and problem(f"{where} step {t}: " + "; ".join(diffs)):

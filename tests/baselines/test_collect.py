@@ -12,6 +12,7 @@ import pytest
 from baselines import collect as collect_module
 from baselines.collect import EpisodeRecorder, collect, default_curve_path
 from baselines.curves import read_curve, sidecar_path
+from pps_explore.provenance import machine_info
 from tests.helpers import REPO, run_module
 
 WALK_ID = "test_collect/Walk-v0"
@@ -364,6 +365,7 @@ def test_cli_small_run(minari_root, tmp_path) -> None:
     assert _datasets(minari_root) == ["cli/di/ddpg-v0"]
     dataset = minari.load_dataset("cli/di/ddpg-v0")
     assert dataset.total_steps == 300 and dataset.storage.metadata["seed"] == 2
+    assert dataset.storage.metadata["machine"] == machine_info()  # the CPU it was made on
     assert [p.step for p in read_curve(curve)] == [0, 100, 200, 300]
     hp = dataset.storage.metadata["hyperparameters"]  # --sb2-defaults, no --noise-sigma
     assert hp["net_arch"] == [64, 64] and hp["gradient_steps"] == 50

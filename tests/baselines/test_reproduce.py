@@ -105,7 +105,9 @@ def _check_outputs(out: Path) -> None:
 
     run = json.loads((out / "run.json").read_text())
     assert run["preset"]["name"] == "smoke"
-    assert {"platform", "cpu_count", "cpu_model", "cpu_vector_flags"} <= set(run["machine"])
+    assert {"platform", "cpu_count", "cpu_model", "cpu_vector_flags", "piqp_build"} <= set(
+        run["machine"]
+    )
     assert set(run["stages"]) == {"collect", "offline"}
     assert run["started"] <= run["ended"]
 
@@ -707,20 +709,6 @@ def test_workers_bars_make_no_semaphore_an_interrupt_would_leak(init):
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
         seen = pool.submit(_semaphores_of_a_disabled_bar, init).result(timeout=120)
     assert seen == ([] if init else ["semaphore"])  # the default would leak; ours does not
-
-
-def test_cpu_info_reads_the_model_and_the_vector_flags(tmp_path):
-    cpuinfo = tmp_path / "cpuinfo"
-    cpuinfo.write_text(
-        "processor\t: 0\nmodel name\t: AMD EPYC\n"
-        "flags\t\t: fpu sse2 ssse3 fma sse4_1 sse4_2 avx avx2 avx512f avx512bw bmi2\n\n"
-        "processor\t: 1\nmodel name\t: AMD EPYC\nflags\t\t: fpu\n"
-    )
-    assert reproduce.cpu_info(cpuinfo) == {
-        "cpu_model": "AMD EPYC",
-        "cpu_vector_flags": ["avx", "avx2", "avx512bw", "avx512f", "fma", "sse4_1", "sse4_2"],
-    }
-    assert reproduce.cpu_info(tmp_path / "missing") == {}
 
 
 def test_run_cell_leaves_its_traceback(tmp_path):

@@ -1,0 +1,151 @@
+"""Where a dataset was made: the CPU, its vector instruction sets, the numerical stack.
+
+The Acrobot's PPS datasets depend on the kind of CPU that made them (JAX compiles the
+dynamics for the CPU it runs on, PIQP loads its AVX2 or AVX-512 build; see
+docs/getting-started.md), so every dataset records the machine next to its config:
+``dataset.storage.metadata["machine"]``. The grid's ``run.json`` records the same.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import Mapping
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "NUMERICAL_PACKAGES",
+    "REPLAY_FIELDS",
+    "REPLAY_PACKAGES",
+    "cpu_info",
+    "machine_info",
+    "package_versions",
+    "piqp_build",
+    "replay_differences",
+]
+
+#: The packages whose versions :func:`machine_info` records: those that compute what a
+#: dataset holds (the planner's dynamics, QP, coverage, storage).
+NUMERICAL_PACKAGES = ("jax", "jaxlib", "piqp", "numpy", "gymnasium", "minari", "mujoco")
+
+#: What an env step's last bits depend on: the fields of :func:`machine_info` and the
+#: packages that must agree for a replay to give back a dataset's transitions bit for
+#: bit (``platform``, ``cpu_count`` and PIQP, which only the planner uses, need not).
+REPLAY_FIELDS = ("machine", "cpu_model", "cpu_vector_flags", "xla_flags")
+REPLAY_PACKAGES = ("jax", "jaxlib", "numpy", "gymnasium", "mujoco")
+
+
+def cpu_info(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> dict[str, Any]:
+    """The CPU's model name and vector instruction sets, from Linux's ``/proc/cpuinfo``.
+
+    Args:
+        cpuinfo: The file to read (a test passes its own).
+
+    Returns:
+        ``{"cpu_model": str, "cpu_vector_flags": [sorted avx*, fma, sse4* flags]}``,
+        or ``{}`` where the file cannot be read (not Linux).
+    """
+    try:
+        lines = Path(cpuinfo).read_text().splitlines()
+    except OSError:
+        return {}
+    fields: dict[str, str] = {}
+    for line in lines:
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip(), value.strip())
+    flags = set(fields.get("flags", "").split())
+    vector = sorted(f for f in flags if f.startswith(("avx", "sse4")) or f == "fma")
+    return {"cpu_model": fields.get("model name", ""), "cpu_vector_flags": vector}
+
+
+def piqp_build() -> str:
+    """Which of PIQP's builds ``import piqp`` loads on this CPU.
+
+    PIQP ships ``piqp_python_avx512``, ``piqp_python_avx2`` and a generic build and
+    picks the first the CPU supports (``piqp/__init__.py``), by the same test as here.
+
+    Returns:
+        ``"avx512"``, ``"avx2"``, ``"generic"``, or ``"not installed"``.
+    """
+    try:
+        from piqp import instruction_set
+    except ImportError:
+        return "not installed"
+    if instruction_set.avx512f:
+        return "avx512"
+    if instruction_set.avx2:
+        return "avx2"
+    return "generic"
+
+
+def package_versions(packages: tuple[str, ...] = NUMERICAL_PACKAGES) -> dict[str, str]:
+    """``{package: installed version}``, ``"not installed"`` for those missing."""
+    found = {}
+    for pkg in packages:
+        try:
+            found[pkg] = version(pkg)
+        except PackageNotFoundError:
+            found[pkg] = "not installed"
+    return found
+
+
+def machine_info() -> dict[str, Any]:
+    """The machine a dataset is made on, JSON-ready.
+
+    Returns:
+        ``platform``, ``machine``, ``python``, ``cpu_count``, ``cpu_model`` and
+        ``cpu_vector_flags`` (:func:`cpu_info`; absent off Linux), ``piqp_build``
+        (:func:`piqp_build`), ``xla_flags`` (the ``XLA_FLAGS`` environment variable,
+        which can change JAX's code; ``""`` when unset) and ``packages``
+        (:func:`package_versions`).
+    """
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        **cpu_info(),
+        "piqp_build": piqp_build(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "packages": package_versions(),
+    }
+
+
+def replay_differences(
+    recorded: Mapping[str, Any] | None, current: Mapping[str, Any] | None = None
+) -> list[str] | None:
+    """How the machine a dataset was made on differs from this one, for a replay.
+
+    Args:
+        recorded: The dataset's ``metadata["machine"]`` (``None`` for datasets made
+            before pps-explore recorded it).
+        current: The machine to compare with; this one (:func:`machine_info`) if
+            ``None``.
+
+    Returns:
+        ``None`` when there is no record; otherwise one short line per field of
+        :data:`REPLAY_FIELDS` and package of :data:`REPLAY_PACKAGES` that differs
+        (``[]``: the same kind of machine, where a replay is bit-exact).
+    """
+    if not isinstance(recorded, Mapping):
+        return None
+    here = machine_info() if current is None else current
+    found = []
+    for key in REPLAY_FIELDS:
+        theirs, ours = recorded.get(key), here.get(key)
+        if theirs != ours:
+            found.append(f"{key} {_show(theirs)} (here {_show(ours)})")
+    their_pkgs = recorded.get("packages") or {}
+    our_pkgs = here.get("packages") or {}
+    for pkg in REPLAY_PACKAGES:
+        if their_pkgs.get(pkg) != our_pkgs.get(pkg):
+            found.append(f"{pkg} {their_pkgs.get(pkg)} (here {our_pkgs.get(pkg)})")
+    return found
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, list):
+        return " ".join(map(str, value)) or "none"
+    return repr(value)
