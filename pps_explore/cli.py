@@ -284,6 +284,22 @@ def _make_env(env_id: str) -> Any:
         ) from None
 
 
+def _warn_if_resumed_elsewhere(machines: list[dict[str, Any]]) -> None:
+    """One line on stderr when no part of the run so far ran on this kind of machine."""
+    from pps_explore.provenance import machine_differences, machine_info
+
+    here = machine_info()
+    found = [machine_differences(m, here, planning=True) for m in machines]
+    if found and all(found):
+        print(
+            "pps-explore: warning: the checkpoint was made on another kind of machine ("
+            + ", ".join(found[-1])
+            + "); the dataset will not be bit for bit an uninterrupted run's on either, "
+            "and records both (explored_on_machines)",
+            file=sys.stderr,
+        )
+
+
 def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
     """The command after its arguments were parsed."""
     import gymnasium as gym
@@ -311,6 +327,7 @@ def _explore(args: argparse.Namespace, started: float, signals: Any) -> None:
         if args.resume:
             saved = load_checkpoint(checkpoint)
             saved.check_matches(env_id=env_id, config_json=config.to_json(), n_steps=args.steps)
+            _warn_if_resumed_elsewhere(saved.header.get("machines", []))
         elif checkpoint.exists() and not args.overwrite:
             raise FileExistsError(
                 f"an interrupted run of {dataset_id!r} left a checkpoint at {checkpoint}: "

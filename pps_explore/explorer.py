@@ -31,7 +31,7 @@ from pps_explore.data.writer import (
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
-from pps_explore.provenance import machine_info
+from pps_explore.provenance import machine_differences, machine_info
 
 ALGORITHM_NAME = "AQR-RRT"
 CODE_PERMALINK = "https://github.com/pps-explore/pps-explore"
@@ -95,6 +95,12 @@ class PlannerExplorer:
         self.timings: dict[str, float] = {}
         """Seconds of the last :meth:`collect` by phase (explore, coverage, write)."""
         self._started = False
+        self.machines: list[dict[str, Any]] = []
+        """The kinds of machine the run explored on (:func:`~pps_explore.provenance.
+        machine_info` records, one per kind by :func:`~pps_explore.provenance.
+        machine_differences` with ``planning=True``, in the order the run met them;
+        more than one only for a run resumed elsewhere, whose dataset then records
+        them as ``explored_on_machines``)."""
 
     @property
     def stats(self) -> PlannerStats:
@@ -269,7 +275,11 @@ class PlannerExplorer:
             self._start()
             self.planner.restore(saved.tree, saved.planner)
             self.wall_time = float(saved.header["wall_time"])
+            self.machines = [dict(m) for m in saved.header.get("machines", [])]
             extensions = list(saved.extensions)
+        here = machine_info()
+        if all(machine_differences(m, here, planning=True) for m in self.machines):
+            self.machines.append(here)
 
         def save() -> Path:
             arrays, info = self.planner.snapshot()
@@ -281,6 +291,7 @@ class PlannerExplorer:
                 "steps_done": self.stats.transitions,
                 "wall_time": self.wall_time,
                 "pps_version": __version__,
+                "machines": self.machines,
             }
             return save_checkpoint(
                 checkpoint, header=header, tree=arrays, planner=info, extensions=extensions
@@ -354,6 +365,8 @@ class PlannerExplorer:
             "state_space_high": np.asarray(self.base.state_space.high).tolist(),
             "machine": machine_info(),
         }
+        if len(self.machines) > 1:
+            metadata["explored_on_machines"] = self.machines
         self.timings["coverage_s"] = time.perf_counter() - start
         start = time.perf_counter()
         dataset = write_dataset(

@@ -17,13 +17,15 @@ from typing import Any
 
 __all__ = [
     "NUMERICAL_PACKAGES",
+    "PLANNING_FIELDS",
+    "PLANNING_PACKAGES",
     "REPLAY_FIELDS",
     "REPLAY_PACKAGES",
     "cpu_info",
     "machine_info",
     "package_versions",
+    "machine_differences",
     "piqp_build",
-    "replay_differences",
 ]
 
 #: The packages whose versions :func:`machine_info` records: those that compute what a
@@ -35,6 +37,10 @@ NUMERICAL_PACKAGES = ("jax", "jaxlib", "piqp", "numpy", "gymnasium", "minari", "
 #: bit (``platform``, ``cpu_count`` and PIQP, which only the planner uses, need not).
 REPLAY_FIELDS = ("machine", "cpu_model", "cpu_vector_flags", "xla_flags")
 REPLAY_PACKAGES = ("jax", "jaxlib", "numpy", "gymnasium", "mujoco")
+
+#: What exploring depends on besides: the planner's QP solver, PIQP, and its build.
+PLANNING_FIELDS = (*REPLAY_FIELDS, "piqp_build")
+PLANNING_PACKAGES = (*REPLAY_PACKAGES, "piqp")
 
 
 def cpu_info(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> dict[str, Any]:
@@ -113,33 +119,42 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def replay_differences(
-    recorded: Mapping[str, Any] | None, current: Mapping[str, Any] | None = None
+def machine_differences(
+    recorded: Mapping[str, Any] | None,
+    current: Mapping[str, Any] | None = None,
+    *,
+    planning: bool = False,
 ) -> list[str] | None:
-    """How the machine a dataset was made on differs from this one, for a replay.
+    """How the machine a dataset (or checkpoint) was made on differs from this one.
 
     Args:
-        recorded: The dataset's ``metadata["machine"]`` (``None`` for datasets made
-            before pps-explore recorded it).
+        recorded: The dataset's ``metadata["machine"]`` or a checkpoint's (``None``
+            for those made before pps-explore recorded it).
         current: The machine to compare with; this one (:func:`machine_info`) if
             ``None``.
+        planning: Compare what exploring depends on (:data:`PLANNING_FIELDS`,
+            :data:`PLANNING_PACKAGES`) rather than what replaying a step does
+            (:data:`REPLAY_FIELDS`, :data:`REPLAY_PACKAGES`).
 
     Returns:
-        ``None`` when there is no record; otherwise one short line per field of
-        :data:`REPLAY_FIELDS` and package of :data:`REPLAY_PACKAGES` that differs
-        (``[]``: the same kind of machine, where a replay is bit-exact).
+        ``None`` when there is no record; otherwise one short line per field and
+        package that differs (``[]``: the same kind of machine, where a replay, or a
+        resumed exploration, is bit for bit what it would have been there).
     """
     if not isinstance(recorded, Mapping):
         return None
     here = machine_info() if current is None else current
+    fields, packages = (
+        (PLANNING_FIELDS, PLANNING_PACKAGES) if planning else (REPLAY_FIELDS, REPLAY_PACKAGES)
+    )
     found = []
-    for key in REPLAY_FIELDS:
+    for key in fields:
         theirs, ours = recorded.get(key), here.get(key)
         if theirs != ours:
             found.append(f"{key} {_show(theirs)} (here {_show(ours)})")
     their_pkgs = recorded.get("packages") or {}
     our_pkgs = here.get("packages") or {}
-    for pkg in REPLAY_PACKAGES:
+    for pkg in packages:
         if their_pkgs.get(pkg) != our_pkgs.get(pkg):
             found.append(f"{pkg} {their_pkgs.get(pkg)} (here {our_pkgs.get(pkg)})")
     return found

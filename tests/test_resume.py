@@ -5,6 +5,7 @@ The reference is always an uninterrupted run with the same env, seed and step co
 target, ...) and the dataset's coverage, tree size and planner counters.
 """
 
+import json
 import os
 import random
 import signal
@@ -12,6 +13,7 @@ import subprocess
 import time
 
 import gymnasium as gym
+import minari
 import numpy as np
 import pytest
 
@@ -54,6 +56,8 @@ def test_interrupt_and_resume_equals_uninterrupted(env_name: str) -> None:
     PlannerExplorer(make_env(env_name)).collect(steps, "res/run-v0", checkpoint=ckpt, resume=True)
     assert not ckpt.exists()  # removed once the dataset is written
     assert assert_same_dataset("ref/run-v0", "res/run-v0") > 0
+    # resumed on the same kind of machine: one machine, nothing to say
+    assert "explored_on_machines" not in minari.load_dataset("res/run-v0").storage.metadata
 
 
 def test_signal_at_the_last_extension_resumes_to_the_write() -> None:
@@ -330,3 +334,38 @@ def test_cli_resume_bad_inputs(minari_root) -> None:
     out = _cli(minari_root, *base, "--overwrite")  # starts afresh, the checkpoint goes
     assert out.returncode == 0, out.stderr
     assert not ckpt.exists()
+
+
+def test_a_run_resumed_on_another_kind_of_machine_says_so(minari_root) -> None:
+    from pps_explore.provenance import machine_info
+
+    ckpt = checkpoint_path("cli/moved-v0")
+    with pytest.raises(ExplorationInterrupted):
+        PlannerExplorer(gym.make("pps_explore/DoubleIntegrator-v0")).collect(
+            500, "cli/moved-v0", checkpoint=ckpt, progress=interrupt_after(5, signal.SIGINT)
+        )
+    saved = load_checkpoint(ckpt)
+    assert saved.header["machines"] == [json.loads(json.dumps(machine_info()))]
+    other = {**machine_info(), "cpu_model": "Another CPU", "piqp_build": "avx512"}
+    save_checkpoint(  # as if the first part had run on another kind of machine
+        ckpt,
+        header={**saved.header, "machines": [other]},
+        tree=saved.tree,
+        planner=saved.planner,
+        extensions=saved.extensions,
+    )
+    base = ["--env", "DoubleIntegrator", "--steps", "500", "--dataset-id", "cli/moved-v0"]
+    out = _cli(minari_root, *base, "--resume")
+    assert out.returncode == 0, out.stderr
+    warning = out.stderr.strip().splitlines()
+    assert len(warning) == 1 and warning[0].startswith(
+        "pps-explore: warning: the checkpoint was made on another kind of machine (cpu_model "
+        "'Another CPU' (here "
+    )
+    assert "piqp_build 'avx512' (here " in warning[0]
+    meta = minari.load_dataset("cli/moved-v0").storage.metadata
+    assert [m["cpu_model"] for m in meta["explored_on_machines"]] == [
+        "Another CPU",
+        machine_info()["cpu_model"],
+    ]
+    assert meta["machine"] == machine_info()

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pps_explore.adapters import as_linearizable
-from pps_explore.provenance import replay_differences
+from pps_explore.provenance import machine_differences
 
 OTHER_MACHINE_TOLERANCE = 1e-9
 """Relative and absolute tolerance of a replay on another kind of machine.
@@ -43,7 +43,7 @@ class ValidationReport:
         largest_difference: The largest absolute difference between a replayed and a
             stored observation, state or reward.
         machine_differences: How the machine the dataset was made on differs from
-            this one (:func:`~pps_explore.provenance.replay_differences`; ``None``:
+            this one (:func:`~pps_explore.provenance.machine_differences`; ``None``:
             the dataset does not say).
     """
 
@@ -83,7 +83,7 @@ def validate_dataset(
     if tolerance is not None and not (np.isfinite(tolerance) and tolerance >= 0):
         raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
     metadata = dataset.storage.metadata or {}
-    differences = replay_differences(metadata.get("machine"))
+    differences = machine_differences(metadata.get("machine"))
     if tolerance is None:
         tolerance = 0.0 if differences == [] else OTHER_MACHINE_TOLERANCE
     report = ValidationReport(tolerance=float(tolerance), machine_differences=differences)

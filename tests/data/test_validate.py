@@ -12,7 +12,7 @@ import pytest
 
 from pps_explore import PlannerExplorer, default_config, make_env
 from pps_explore.data.validate import OTHER_MACHINE_TOLERANCE, validate_dataset
-from pps_explore.provenance import machine_info, replay_differences
+from pps_explore.provenance import machine_differences, machine_info
 
 DATASET_ID = "val/di/x-v0"
 
@@ -105,18 +105,25 @@ def test_unrecorded_machine_and_bad_tolerance(root):
             _validate(tolerance=bad)
 
 
-def test_replay_differences_names_what_differs():
+def test_machine_differences_names_what_differs():
     here = machine_info()
-    assert replay_differences(None) is None and replay_differences("old") is None
-    assert replay_differences(here, here) == []
+    assert machine_differences(None) is None and machine_differences("old") is None
+    assert machine_differences(here, here) == []
     other = json.loads(json.dumps(here))
     other["platform"] = "another kernel"  # does not change an env step
     other["piqp_build"] = "avx512"  # the planner's, not the replay's
     other["cpu_count"] = 96
-    assert replay_differences(other, here) == []
+    assert machine_differences(other, here) == []
     other["packages"]["jax"] = "0.4.30"
     other["xla_flags"] = "--xla_cpu_max_isa=SSE4_2"
-    assert replay_differences(other, here) == [
+    assert machine_differences(other, here) == [
         f"xla_flags '--xla_cpu_max_isa=SSE4_2' (here {here['xla_flags']!r})",
         f"jax 0.4.30 (here {here['packages']['jax']})",
+    ]
+    other["packages"]["piqp"] = "0.5.0"  # exploring depends on PIQP and its build too
+    assert machine_differences(other, here, planning=True) == [
+        f"xla_flags '--xla_cpu_max_isa=SSE4_2' (here {here['xla_flags']!r})",
+        f"piqp_build 'avx512' (here {here['piqp_build']!r})",
+        f"jax 0.4.30 (here {here['packages']['jax']})",
+        f"piqp 0.5.0 (here {here['packages']['piqp']})",
     ]
