@@ -1745,7 +1745,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     parser.add_argument(
         "--machine-speed",
-        type=positive_float("--machine-speed"),
+        type=positive_float,
         default=None,
         metavar="X",
         help="the speed of the machines the cells run on, relative to the reference "

@@ -60,41 +60,44 @@ def parse_count(text: str, what: str = "steps") -> int:
     return int(value)
 
 
-def _positive_int(name: str, upper: int):
+def _positive_int(upper: int) -> Callable[[str], int]:
+    """An ``argparse`` type for an integer in ``[1, upper]``."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"expected an integer in [1, {upper}], got {text!r}"
+            ) from None
         if not 1 <= value <= upper:
-            raise argparse.ArgumentTypeError(f"{name} must be in [1, {upper}], got {value}")
+            raise argparse.ArgumentTypeError(f"expected an integer in [1, {upper}], got {value}")
         return value
 
     return parse
 
 
-def positive_float(name: str) -> Callable[[str], float]:
-    """An ``argparse`` type for a finite number > 0; errors name the argument ``name``."""
+def positive_float(text: str) -> float:
+    """An ``argparse`` type for a finite number > 0.
 
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text!r}")
-        return value
-
-    return parse
+    Its errors do not name the option: ``argparse`` puts ``argument --x:`` before them.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
 
 
 def _seed(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
     if value < 0:
-        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, got {value}")
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
     return value
 
 
@@ -119,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--horizon",
-        type=_positive_int("horizon", 1000),
+        type=_positive_int(1000),
         default=None,
         help="MPC steps per tree extension (default: tuned per env)",
     )
@@ -141,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--checkpoint-every",
-        type=positive_float("--checkpoint-every"),
+        type=positive_float,
         default=None,
         metavar="SECONDS",
         help="also save the checkpoint every SECONDS of exploration (SIGINT/SIGTERM always "
@@ -218,13 +221,9 @@ def _tolerance(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--tolerance must be a number >= 0 such as 1e-9, got {text!r}"
-        ) from None
+        value = math.nan
     if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(
-            f"--tolerance must be a number >= 0 such as 1e-9, got {text!r}"
-        )
+        raise argparse.ArgumentTypeError(f"expected a number >= 0 such as 1e-9, got {text!r}")
     return value
 
 

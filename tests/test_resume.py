@@ -300,7 +300,10 @@ def test_cli_resume_bad_inputs(minari_root) -> None:
     base = ["--env", "DoubleIntegrator", "--steps", "500", "--dataset-id", "cli/bad-v0"]
     cases = {
         "no checkpoint": (base + ["--resume"], "no checkpoint at"),
-        "bad interval": (base + ["--checkpoint-every", "0"], "must be a positive number"),
+        "bad interval": (
+            base + ["--checkpoint-every", "0"],
+            "argument --checkpoint-every: expected a positive number, got '0' (see",
+        ),
     }
     for name, (args, message) in cases.items():
         out = _cli(minari_root, *args)
