@@ -1914,6 +1914,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         speed, given = _speed(args)
         progress = describe_progress(preset, out, args.stage, workers, speed, given)
         print(describe(preset, speed, given) + "\n\n" + progress)
+        old = _read_json(out / "preset.json")
+        if old is not None and (keys := _config_differences(old, preset.config())):
+            fail(  # what a run there would do: refuse
+                PROG,
+                f"{out} holds results of another configuration ({', '.join(keys)} differ); "
+                "a run there would be refused: pass another --out-dir or delete it",
+            )
         return 0
     _check_out_dir(out, preset)
 

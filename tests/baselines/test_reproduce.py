@@ -200,7 +200,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
             "argument --machine-speed: expected a positive number, got '0' (see",
         ),
         (["--preset", "smoke", "--machine-speed", "nan"], "expected a positive number"),
-        (["--preset", "smoke", "--machine-speed", "fast"], "expected a positive number, got 'fast'"),
+        (
+            ["--preset", "smoke", "--machine-speed", "fast"],
+            "expected a positive number, got 'fast'",
+        ),
         (["--preset", "smoke", "--progress-every", "-1"], "--progress-every: expected a finite"),
         (["--preset", "smoke", "--progress-every", "inf"], "number >= 0, got 'inf'"),
         (["--preset", "smoke", "--progress-every", "often"], "expected a number >= 0, got 'often'"),
@@ -422,6 +425,16 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     (out / "preset.json").write_text(json.dumps({**preset.config(), "offline_steps": 1}))
     text = reproduce.describe_progress(preset, out, "all", 2)
     assert "holds results of another configuration (offline_steps differ)" in text
+    with pytest.raises(SystemExit) as info:  # describes, then says a run would be refused
+        main(["--preset", "smoke", "--describe", "--out-dir", str(out)])
+    assert info.value.code == 2
+    printed = capsys.readouterr()
+    assert "preset smoke:" in printed.out
+    assert printed.err.strip().endswith(
+        "holds results of another configuration (offline_steps differ); a run there would "
+        "be refused: pass another --out-dir or delete it"
+    )
+    assert len(printed.err.strip().splitlines()) == 1
 
 
 class _FakeExecutor:
