@@ -16,12 +16,13 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
+
+from baselines.atomic import atomic_write_text
 
 __all__ = [
     "PROGRESS_DIR",
@@ -125,11 +126,9 @@ class ProgressWriter:
         if self.path is None or self._progress is None:
             return
         self._written = self.clock()
-        tmp = self.path.with_name(f".{self.path.name}.tmp-{os.getpid()}")
         with contextlib.suppress(OSError):  # a full disk or a lost mount: no progress
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp.write_text(json.dumps(asdict(self._progress)) + "\n")
-            os.replace(tmp, self.path)
+            text = json.dumps(asdict(self._progress)) + "\n"
+            atomic_write_text(self.path, text, durable=False)
 
 
 def read_progress(path: Path) -> Progress | None:

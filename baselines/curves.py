@@ -28,6 +28,8 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.atomic import atomic_write_text
+
 CURVE_FIELDS = ("step", "mean_return", "std_return", "n_episodes", "returns")
 
 Predict = Callable[[NDArray[Any]], NDArray[Any]]
@@ -99,13 +101,6 @@ def evaluate(predict: Predict, env: gym.Env, n_episodes: int, seed: int) -> tupl
     return tuple(returns)
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_curve(path: str | os.PathLike[str], points: Sequence[CurvePoint]) -> Path:
     """Write a learning-curve CSV atomically; returns its path."""
     out = io.StringIO()
@@ -114,7 +109,7 @@ def write_curve(path: str | os.PathLike[str], points: Sequence[CurvePoint]) -> P
     for point in points:
         writer.writerow(point.row())
     path = Path(path)
-    _atomic_write_text(path, out.getvalue())
+    atomic_write_text(path, out.getvalue())
     return path
 
 
@@ -135,5 +130,5 @@ def sidecar_path(curve_path: str | os.PathLike[str]) -> Path:
 def write_sidecar(curve_path: str | os.PathLike[str], info: Mapping[str, Any]) -> Path:
     """Write the provenance of a curve (JSON) atomically next to it."""
     path = sidecar_path(curve_path)
-    _atomic_write_text(path, json.dumps(dict(info), indent=2, sort_keys=True, default=str) + "\n")
+    atomic_write_text(path, json.dumps(dict(info), indent=2, sort_keys=True, default=str) + "\n")
     return path

@@ -150,6 +150,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import IO, Any
 
+from baselines.atomic import atomic_write_text
 from baselines.cell_progress import (
     PROGRESS_DIR,
     ProgressWriter,
@@ -734,15 +735,8 @@ def init_worker() -> None:
     tqdm.set_lock(threading.RLock())
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _atomic_json(path: Path, data: Mapping[str, Any]) -> None:
-    _atomic_write(path, json.dumps(dict(data), indent=2, sort_keys=True, default=str) + "\n")
+    atomic_write_text(path, json.dumps(dict(data), indent=2, sort_keys=True, default=str) + "\n")
 
 
 def _rel(out: Path, path: Path) -> str:
@@ -945,7 +939,7 @@ def run_cell(preset: Preset, cell: Cell, out_dir: str) -> dict[str, Any]:
         result = (_offline if cell.stage == "offline" else _collect)(preset, cell, out, progress)
     except BaseException:
         with contextlib.suppress(OSError):
-            _atomic_write(err, traceback.format_exc())
+            atomic_write_text(err, traceback.format_exc())
         raise
     finally:
         progress.close()
@@ -1413,7 +1407,7 @@ def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[Mapping[str, An
     writer.writeheader()
     for row in rows:
         writer.writerow({k: row.get(k, "") for k in fields})
-    _atomic_write(path, buf.getvalue())
+    atomic_write_text(path, buf.getvalue())
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:
@@ -1637,10 +1631,10 @@ def write_outputs(out: Path, preset: Preset) -> dict[str, Path]:
         "returns_md": out / "returns.md",
     }
     _write_csv(paths["coverage_csv"], COVERAGE_FIELDS, cov_rows)
-    _atomic_write(paths["coverage_md"], coverage_markdown(records, preset))
+    atomic_write_text(paths["coverage_md"], coverage_markdown(records, preset))
     curve_rows = returns_rows(out, records)
     _write_csv(paths["returns_csv"], RETURNS_FIELDS, curve_rows)
-    _atomic_write(paths["returns_md"], returns_markdown(curve_rows, preset))
+    atomic_write_text(paths["returns_md"], returns_markdown(curve_rows, preset))
     return paths
 
 

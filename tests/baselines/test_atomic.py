@@ -1,0 +1,42 @@
+"""atomic_write_text: the old file or the whole new one, never a part or a leftover."""
+
+import os
+
+import pytest
+
+from baselines import atomic
+from baselines.atomic import atomic_write_text
+
+
+def test_writes_replaces_and_leaves_no_temporary_file(tmp_path):
+    path = tmp_path / "new" / "dir" / "cell.json"
+    assert atomic_write_text(path, "first\n") == path
+    atomic_write_text(path, "second\n")
+    assert path.read_text() == "second\n"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["cell.json"]
+
+
+def test_a_failed_rename_keeps_the_old_file_and_removes_the_temporary(tmp_path, monkeypatch):
+    path = tmp_path / "cell.json"
+    path.write_text("old\n")
+
+    def fail(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(atomic.os, "replace", fail)
+    with pytest.raises(OSError, match="No space left"):
+        atomic_write_text(path, "new\n")
+    assert path.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cell.json"]
+
+
+@pytest.mark.parametrize("durable", [True, False])
+def test_durable_writes_are_synced_before_the_rename(tmp_path, monkeypatch, durable):
+    order = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(atomic.os, "fsync", lambda fd: (order.append("fsync"), real_fsync(fd)))
+    monkeypatch.setattr(
+        atomic.os, "replace", lambda a, b: (order.append("replace"), real_replace(a, b))
+    )
+    atomic_write_text(tmp_path / "x.txt", "x", durable=durable)
+    assert order == (["fsync", "replace"] if durable else ["replace"])
