@@ -86,6 +86,10 @@ def piqp_build() -> str:
     return "generic"
 
 
+MISSING = "not installed"
+"""What :func:`package_versions` says of a package that is not installed."""
+
+
 def package_versions(packages: tuple[str, ...] = NUMERICAL_PACKAGES) -> dict[str, str]:
     """``{package: installed version}``, ``"not installed"`` for those missing."""
     found = {}
@@ -93,7 +97,7 @@ def package_versions(packages: tuple[str, ...] = NUMERICAL_PACKAGES) -> dict[str
         try:
             found[pkg] = version(pkg)
         except PackageNotFoundError:
-            found[pkg] = "not installed"
+            found[pkg] = MISSING
     return found
 
 
@@ -138,8 +142,9 @@ def machine_differences(
 
     Returns:
         ``None`` when there is no record; otherwise one short line per field and
-        package that differs (``[]``: the same kind of machine, where a replay, or a
-        resumed exploration, is bit for bit what it would have been there).
+        package that differs, a package not installed on one side excepted (``[]``:
+        the same kind of machine, where a replay, or a resumed exploration, is bit
+        for bit what it would have been there).
     """
     if not isinstance(recorded, Mapping):
         return None
@@ -155,8 +160,10 @@ def machine_differences(
     their_pkgs = recorded.get("packages") or {}
     our_pkgs = here.get("packages") or {}
     for pkg in packages:
-        if their_pkgs.get(pkg) != our_pkgs.get(pkg):
-            found.append(f"{pkg} {their_pkgs.get(pkg)} (here {our_pkgs.get(pkg)})")
+        theirs, ours = their_pkgs.get(pkg, MISSING), our_pkgs.get(pkg, MISSING)
+        # a package missing on one side took no part there (MuJoCo for a paper env)
+        if MISSING not in (theirs, ours) and theirs != ours:
+            found.append(f"{pkg} {theirs} (here {ours})")
     return found
 
 

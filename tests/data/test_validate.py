@@ -113,6 +113,7 @@ def test_machine_differences_names_what_differs():
     other["platform"] = "another kernel"  # does not change an env step
     other["piqp_build"] = "avx512"  # the planner's, not the replay's
     other["cpu_count"] = 96
+    other["packages"]["mujoco"] = "not installed"  # took no part where it was missing
     assert machine_differences(other, here) == []
     other["packages"]["jax"] = "0.4.30"
     other["xla_flags"] = "--xla_cpu_max_isa=SSE4_2"
