@@ -6,12 +6,11 @@ Every bad argument is one line on stderr and exit status 2, like ``pps-explore``
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import NoReturn
 
-from pps_explore.cli import OneLineParser, parse_count, positive_float
+from pps_explore.cli import OneLineParser, non_negative_float, parse_count, positive_float
 
 __all__ = [
     "OneLineParser",
@@ -39,17 +38,6 @@ def non_negative_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
-def non_negative_float(text: str) -> float:
-    """A finite number >= 0, e.g. a period where 0 means never (``argparse`` type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
     return value
 
 

@@ -660,9 +660,7 @@ def describe_progress(
         speed_given: ``speed`` came from ``--machine-speed`` (said so in the last line).
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
-    old = _read_json(out / "preset.json")
-    keys = [] if old is None else _config_differences(old, preset.config())
-    if keys:
+    if keys := _other_configuration(out, preset):
         return "\n".join(
             [*lines, f"  holds results of another configuration ({', '.join(keys)} differ)"]
         )
@@ -1790,6 +1788,15 @@ def _config_differences(old: Mapping[str, Any], config: Mapping[str, Any]) -> li
     return sorted(k for k in set(old) | set(config) if old.get(k, absent) != config.get(k, absent))
 
 
+def _other_configuration(out: Path, preset: Preset) -> list[str]:
+    """The config keys in which ``out``'s recorded preset differs from ``preset``'s.
+
+    ``[]`` where ``out`` records none or it cannot be read (:func:`_check_out_dir` says).
+    """
+    old = _read_json(out / "preset.json")
+    return [] if old is None else _config_differences(old, preset.config())
+
+
 def _check_out_dir(out: Path, preset: Preset) -> None:
     """Refuse an out dir made with another configuration; record ours in a new one."""
     path = out / "preset.json"
@@ -1908,8 +1915,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         speed, given = _speed(args)
         progress = describe_progress(preset, out, args.stage, workers, speed, given)
         print(describe(preset, speed, given) + "\n\n" + progress)
-        old = _read_json(out / "preset.json")
-        if old is not None and (keys := _config_differences(old, preset.config())):
+        if keys := _other_configuration(out, preset):
             fail(  # what a run there would do: refuse
                 PROG,
                 f"{out} holds results of another configuration ({', '.join(keys)} differ); "

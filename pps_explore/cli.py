@@ -91,6 +91,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0: a period where 0 means never, a tolerance (``argparse`` type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -171,7 +182,7 @@ def validate_main(argv: list[str]) -> None:
     exactness = parser.add_mutually_exclusive_group()
     exactness.add_argument(
         "--tolerance",
-        type=_tolerance,
+        type=non_negative_float,
         default=None,
         help="relative and absolute tolerance of observations, states and rewards "
         "(default: bit for bit where the dataset says it was made on this kind of machine, "
@@ -215,16 +226,6 @@ def validate_main(argv: list[str]) -> None:
         print(f"{args.dataset_id}: {line}", file=sys.stderr)
     print(f"{args.dataset_id}: checked to replay {how}", file=sys.stderr)
     raise SystemExit(1)
-
-
-def _tolerance(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0 such as 1e-9, got {text!r}")
-    return value
 
 
 def _replay_how(report: Any, *, chosen: bool) -> str:

@@ -22,9 +22,9 @@ __all__ = [
     "REPLAY_FIELDS",
     "REPLAY_PACKAGES",
     "cpu_info",
+    "machine_differences",
     "machine_info",
     "package_versions",
-    "machine_differences",
     "piqp_build",
 ]
 
@@ -41,6 +41,9 @@ REPLAY_PACKAGES = ("jax", "jaxlib", "numpy", "gymnasium", "mujoco")
 #: What exploring depends on besides: the planner's QP solver, PIQP, and its build.
 PLANNING_FIELDS = (*REPLAY_FIELDS, "piqp_build")
 PLANNING_PACKAGES = (*REPLAY_PACKAGES, "piqp")
+
+MISSING = "not installed"
+"""What :func:`package_versions` (and :func:`piqp_build`) say of a missing package."""
 
 
 def cpu_info(cpuinfo: str | os.PathLike[str] = "/proc/cpuinfo") -> dict[str, Any]:
@@ -78,16 +81,12 @@ def piqp_build() -> str:
     try:
         from piqp import instruction_set
     except ImportError:
-        return "not installed"
+        return MISSING
     if instruction_set.avx512f:
         return "avx512"
     if instruction_set.avx2:
         return "avx2"
     return "generic"
-
-
-MISSING = "not installed"
-"""What :func:`package_versions` says of a package that is not installed."""
 
 
 def package_versions(packages: tuple[str, ...] = NUMERICAL_PACKAGES) -> dict[str, str]:

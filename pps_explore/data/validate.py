@@ -97,15 +97,18 @@ def validate_dataset(
         report.problems.append(text)
         return len(report.problems) >= max_problems
 
-    def close(replayed: Any, stored: Any) -> bool:
+    def mismatch(replayed: Any, stored: Any) -> str | None:
+        """``None`` within the tolerance, else how the values differ (``"by 1e-06"``)."""
         a, b = np.asarray(replayed), np.asarray(stored)
         if a.shape != b.shape:
-            return False
+            return f"in shape, {a.shape} != stored {b.shape}"
         if np.array_equal(a, b):
-            return True
+            return None
         gap = float(np.abs(a.astype(float) - b.astype(float)).max())
         report.largest_difference = max(report.largest_difference, gap)
-        return bool(tolerance) and bool(np.allclose(a, b, rtol=tolerance, atol=tolerance))
+        if tolerance and np.allclose(a, b, rtol=tolerance, atol=tolerance):
+            return None
+        return f"by {gap:.3g}"
 
     steps = 0
     for ep in dataset.iterate_episodes():
@@ -139,13 +142,11 @@ def validate_dataset(
             obs, reward, terminated, _, _ = env.step(ep.actions[t])
             report.transitions += 1
             diffs = []
-            if not close(obs, ep.observations[t + 1]):
-                gap = np.abs(np.asarray(obs, dtype=float) - ep.observations[t + 1]).max()
-                diffs.append(f"observation differs by {gap:.3g}")
-            if not close(env.get_state(), states[t + 1]):
-                gap = np.abs(np.asarray(env.get_state(), dtype=float) - states[t + 1]).max()
-                diffs.append(f"state differs by {gap:.3g}")
-            if not close(reward, ep.rewards[t]):
+            if how := mismatch(obs, ep.observations[t + 1]):
+                diffs.append(f"observation differs {how}")
+            if how := mismatch(env.get_state(), states[t + 1]):
+                diffs.append(f"state differs {how}")
+            if mismatch(reward, ep.rewards[t]):
                 diffs.append(f"reward {float(reward)!r} != stored {float(ep.rewards[t])!r}")
             if bool(terminated) != bool(ep.terminations[t]):
                 diffs.append(f"terminated {bool(terminated)} != stored {bool(ep.terminations[t])}")
