@@ -94,6 +94,7 @@ def test_small_run_writes_a_dataset_and_summary(minari_root, tmp_path) -> None:
         (["--env", "Acrobot-cont", "--steps", "100", "--horizon", "x"], "horizon"),
         (["--env", "Acrobot-cont", "--steps", "100", "--seed", "-1"], "seed"),
         (["--env", "Acrobot-cont", "--steps", "100", "--dataset-id", "no version"], "dataset id"),
+        (["--env", "Acrobot-cont", "--steps", "100", "--dataset-id", "ns/run"], "e.g. ns/run-v0"),
         (["--env", "Acrobot-cont", "--steps", "100", "--dataset-id", "n/run-v0"], "2 characters"),
         (["--steps", "100"], "--env"),
     ],

@@ -99,23 +99,32 @@ def validate_dataset_id(dataset_id: str) -> None:
     """Raise ``ValueError`` with a one-line hint if Minari would reject the id."""
     from minari.dataset.minari_dataset import parse_dataset_id
 
+    general = (
+        f"invalid dataset id {dataset_id!r}: use (namespace/)name-v<version>, "
+        "e.g. pps/acrobot-cont/aqr-rrt-v0"
+    )
+    head, _, name = dataset_id.rpartition("/")
+    stem, dash_v, version = name.rpartition("-v")
+    if not dash_v or not (version.isascii() and version.isdigit()):
+        # checked first: Minari's own parser raises a bare TypeError for a missing version
+        suggestion = (f"{head}/" if head else "") + (f"{stem}-v0" if dash_v else f"{name}-v0")
+        try:
+            parse_dataset_id(suggestion)
+        except (ValueError, TypeError):
+            raise ValueError(general) from None
+        raise ValueError(
+            f"invalid dataset id {dataset_id!r}: it needs a version suffix -v<number>, "
+            f"e.g. {suggestion}"
+        )
     try:
         parse_dataset_id(dataset_id)
-    except ValueError:
-        namespace = dataset_id.rpartition("/")[0]
-        if namespace and len(namespace) < 2:  # Minari's namespace pattern needs two
+    except (ValueError, TypeError):
+        if head and len(head) < 2:  # Minari's namespace pattern needs two characters
             raise ValueError(
                 f"invalid dataset id {dataset_id!r}: Minari needs a namespace of at least "
                 "2 characters, e.g. pps/acrobot-cont/aqr-rrt-v0"
             ) from None
-        raise ValueError(
-            f"invalid dataset id {dataset_id!r}: use (namespace/)name-v<version>, "
-            "e.g. pps/acrobot-cont/aqr-rrt-v0"
-        ) from None
-    if "-v" not in dataset_id.rsplit("/", 1)[-1]:
-        raise ValueError(
-            f"invalid dataset id {dataset_id!r}: it needs a version suffix, e.g. {dataset_id}-v0"
-        )
+        raise ValueError(general) from None
 
 
 def check_new_dataset_id(dataset_id: str, overwrite: bool = False) -> Path:
