@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import time
@@ -48,6 +49,12 @@ def default_dataset_id(env_id: str, collector: str = "aqr-rrt", version: int = 0
     name = re.sub(r"-v\d+$", "", name).lower()
     name = re.sub(r"[^a-z0-9_-]+", "-", name)
     return f"pps/{name}/{collector}-v{version}"
+
+
+def _check_n_steps(n_steps: object) -> None:
+    """Raise ``ValueError`` unless ``n_steps`` is a positive integer (not a bool)."""
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps <= 0:
+        raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
 
 
 class PlannerExplorer:
@@ -133,8 +140,7 @@ class PlannerExplorer:
         Raises:
             RuntimeError: If ``MAX_CONSECUTIVE_EMPTY`` targets in a row give no step.
         """
-        if not isinstance(n_steps, int | np.integer) or n_steps <= 0:
-            raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
+        _check_n_steps(n_steps)
         if not self._started:
             self._start()
         limit = (
@@ -255,11 +261,25 @@ class PlannerExplorer:
             FileExistsError: If the dataset exists and ``overwrite`` is false (checked
                 before exploring).
             FileNotFoundError: ``resume`` without a checkpoint.
-            ValueError: ``resume`` from a checkpoint of another env or config, or of
-                more steps than ``n_steps``.
+            ValueError: ``n_steps`` not a positive integer, ``checkpoint_every`` not a
+                positive number of seconds, ``resume`` from a checkpoint of another env
+                or config, or of more steps than ``n_steps`` (all checked before
+                exploring).
             ExplorationInterrupted: SIGINT/SIGTERM with checkpointing on.
         """
         from pps_explore import __version__
+
+        _check_n_steps(n_steps)
+        if checkpoint_every is not None and not (
+            isinstance(checkpoint_every, int | float | np.integer | np.floating)
+            and not isinstance(checkpoint_every, bool)
+            and math.isfinite(checkpoint_every)
+            and checkpoint_every > 0
+        ):
+            raise ValueError(
+                "checkpoint_every must be a positive number of seconds (or None), "
+                f"got {checkpoint_every!r}"
+            )
 
         env_id = self.env.spec.id if self.env.spec is not None else type(self.base).__name__
         dataset_id = dataset_id or default_dataset_id(env_id)

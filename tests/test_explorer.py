@@ -11,6 +11,27 @@ def test_env_without_contract_is_a_type_error() -> None:
         PlannerExplorer(gym.make("Pendulum-v1"))
 
 
+@pytest.mark.parametrize("n_steps", [0, -5, 2.5, "100", float("nan"), True, np.int64(0)])
+def test_bad_step_counts_are_refused_before_exploring(n_steps, minari_root) -> None:
+    """``collect(0)`` used to explore nothing and fail in numpy's concatenate."""
+    explorer = PlannerExplorer(gym.make("pps_explore/DoubleIntegrator-v0"))
+    with pytest.raises(ValueError, match=r"n_steps must be a positive integer, got "):
+        explorer.collect(n_steps, dataset_id="bad/steps-v0")
+    with pytest.raises(ValueError, match="n_steps must be a positive integer"):
+        next(explorer.explore(n_steps))
+    assert not explorer._started  # the env was not even reset
+    assert not any(minari_root.rglob("*"))
+
+
+@pytest.mark.parametrize("every", [0, -1.0, float("nan"), float("inf"), "60", True])
+def test_bad_checkpoint_intervals_are_refused_before_exploring(every, minari_root) -> None:
+    explorer = PlannerExplorer(gym.make("pps_explore/DoubleIntegrator-v0"))
+    with pytest.raises(ValueError, match="checkpoint_every must be a positive number"):
+        explorer.collect(100, dataset_id="bad/every-v0", checkpoint_every=every)
+    assert not explorer._started
+    assert not any(minari_root.rglob("*"))
+
+
 def test_explore_takes_exactly_n_steps_and_builds_a_tree() -> None:
     env = gym.make("pps_explore/DoubleIntegrator-v0")
     explorer = PlannerExplorer(env, default_config(env.spec.id, horizon=7))

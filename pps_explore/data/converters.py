@@ -18,6 +18,20 @@ if TYPE_CHECKING:
     import torch
 
 
+def _as_dataset(dataset: Any) -> Any:
+    """``dataset`` itself, or the local Minari dataset with that id (a ``str``)."""
+    if isinstance(dataset, str):
+        import minari
+
+        return minari.load_dataset(dataset)  # FileNotFoundError names the id and root
+    if not hasattr(dataset, "iterate_episodes"):
+        raise TypeError(
+            "expected a minari.MinariDataset or a local dataset id such as "
+            f"'pps/acrobot-cont/aqr-rrt-v0', got {type(dataset).__name__}"
+        )
+    return dataset
+
+
 def _episodes(dataset: Any) -> list[Any]:
     episodes = list(dataset.iterate_episodes())
     if not episodes:
@@ -54,14 +68,20 @@ def to_d4rl_dict(dataset: Any) -> dict[str, NDArray[Any]]:
     ``i + 1`` across episode boundaries.
 
     Args:
-        dataset: A :class:`minari.MinariDataset` with Box observations and actions.
+        dataset: A :class:`minari.MinariDataset` with Box observations and actions,
+            or the id of a local one (``minari.load_dataset(dataset)``).
 
     Returns:
         ``observations (N, ...)``, ``actions (N, ...)``, ``rewards (N,)`` (float64),
         ``next_observations (N, ...)``, ``terminals (N,)`` and ``timeouts (N,)``
         (bool), with ``N = dataset.total_steps``; transitions are in episode order.
         Observations and actions keep the dataset's dtypes.
+
+    Raises:
+        FileNotFoundError: An id with no local dataset.
+        TypeError: Neither a dataset nor an id.
     """
+    dataset = _as_dataset(dataset)
     return _transitions(_episodes(dataset))
 
 
@@ -87,7 +107,8 @@ def to_d3rlpy_buffer(dataset: Any) -> Any:
     next observation (the bootstrap target is masked by the terminal flag).
 
     Args:
-        dataset: A :class:`minari.MinariDataset` with Box observations and actions.
+        dataset: A :class:`minari.MinariDataset` with Box observations and actions,
+            or the id of a local one (``minari.load_dataset(dataset)``).
 
     Returns:
         ``d3rlpy.dataset.ReplayBuffer`` (an ``InfiniteBuffer``) with
@@ -95,7 +116,10 @@ def to_d3rlpy_buffer(dataset: Any) -> Any:
 
     Raises:
         ImportError: With an install hint when d3rlpy is missing.
+        FileNotFoundError: An id with no local dataset.
+        TypeError: Neither a dataset nor an id.
     """
+    dataset = _as_dataset(dataset)
     try:
         from d3rlpy.constants import ActionSpace
         from d3rlpy.dataset import Episode, InfiniteBuffer, ReplayBuffer
@@ -158,7 +182,8 @@ def to_sb3_replay_buffer(
     ``model.set_logger(...)``; see ``docs/datasets.md``.
 
     Args:
-        dataset: A :class:`minari.MinariDataset` with Box observations.
+        dataset: A :class:`minari.MinariDataset` with Box observations, or the id
+            of a local one (``minari.load_dataset(dataset)``).
         buffer_size: Slots in the buffer, at least ``dataset.total_steps`` (the
             default); with more, the buffer is not full and SB3 can add online
             transitions after the dataset's (e.g. ``model.learn`` to fine-tune).
@@ -186,7 +211,10 @@ def to_sb3_replay_buffer(
         ImportError: With an install hint when stable-baselines3 is missing.
         ValueError: If ``buffer_size`` is smaller than the dataset, or actions are
             to be scaled with infinite bounds.
+        FileNotFoundError: An id with no local dataset.
+        TypeError: Neither a dataset nor an id.
     """
+    dataset = _as_dataset(dataset)
     try:
         from gymnasium import spaces
         from stable_baselines3.common.buffers import ReplayBuffer
@@ -251,7 +279,8 @@ def to_torchrl_replay_buffer(
     memory-mapped copy on disk); infos are left out.
 
     Args:
-        dataset: A :class:`minari.MinariDataset` with Box observations and actions.
+        dataset: A :class:`minari.MinariDataset` with Box observations and actions,
+            or the id of a local one (``minari.load_dataset(dataset)``).
         batch_size: Default batch size of ``sample()`` (TorchRL's argument).
         buffer_size: Capacity, at least ``dataset.total_steps`` (the default); more
             leaves room to ``extend`` with online transitions.
@@ -268,8 +297,11 @@ def to_torchrl_replay_buffer(
 
     Raises:
         ImportError: With an install hint when torchrl is missing.
+        FileNotFoundError: An id with no local dataset.
+        TypeError: Neither a dataset nor an id.
         ValueError: If ``buffer_size`` is smaller than the dataset.
     """
+    dataset = _as_dataset(dataset)
     try:
         import torch
         from tensordict import TensorDict

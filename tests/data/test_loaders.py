@@ -482,3 +482,52 @@ def test_torchrl_sac_loss_trains_on_the_buffer(pps) -> None:
         target.step()
     assert torch.isfinite(total)
     assert any(not torch.equal(a, b) for a, b in zip(net.parameters(), before, strict=True))
+
+
+@TORCHRL_IMPORT_WARNINGS
+def test_every_converter_takes_a_dataset_id(pps) -> None:
+    """``to_x("ns/name-v0")`` loads the local dataset and gives what ``to_x(dataset)`` does."""
+    from pps_explore import to_d3rlpy_buffer
+
+    from_object = to_d4rl_dict(pps)
+    from_id = to_d4rl_dict(PPS_ID)
+    assert from_id.keys() == from_object.keys()
+    for key, value in from_object.items():
+        np.testing.assert_array_equal(from_id[key], value, err_msg=key)
+
+    by_id, by_object = to_d3rlpy_buffer(PPS_ID), to_d3rlpy_buffer(pps)
+    assert by_id.transition_count == by_object.transition_count == PPS_STEPS
+    for a, b in zip(by_id.episodes, by_object.episodes, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+
+    sb3_id, sb3_object = to_sb3_replay_buffer(PPS_ID), to_sb3_replay_buffer(pps)
+    assert sb3_id.size() == sb3_object.size() == PPS_STEPS
+    np.testing.assert_array_equal(sb3_id.observations, sb3_object.observations)
+    np.testing.assert_array_equal(sb3_id.actions, sb3_object.actions)
+
+    try:
+        import torchrl  # noqa: F401
+
+        from pps_explore.data.converters import to_torchrl_replay_buffer
+    except ImportError:
+        pass  # the optional [torchrl] extra is not installed
+    else:
+        rl_id, rl_object = to_torchrl_replay_buffer(PPS_ID), to_torchrl_replay_buffer(pps)
+        assert len(rl_id) == len(rl_object) == PPS_STEPS
+        np.testing.assert_array_equal(rl_id[:]["observation"], rl_object[:]["observation"])
+
+
+@pytest.mark.parametrize(
+    "name", ["to_d4rl_dict", "to_d3rlpy_buffer", "to_sb3_replay_buffer", "to_torchrl_replay_buffer"]
+)
+def test_converters_name_what_they_take(name, loaders_root, monkeypatch) -> None:
+    import pps_explore.data.converters as converters
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(loaders_root))
+    convert = getattr(converters, name)
+    with pytest.raises(FileNotFoundError, match="test/nothing/here-v0"):
+        convert("test/nothing/here-v0")
+    for wrong in (None, 42, ["test/doubleintegrator/loaders-v0"]):
+        with pytest.raises(TypeError, match="expected a minari.MinariDataset or a local"):
+            convert(wrong)
