@@ -114,11 +114,16 @@ def _seed(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pps-explore``."""
+    from pps_explore import __version__
+
     parser = OneLineParser(
         prog="pps-explore",
         description="Explore a Gymnasium env with the AQR-RRT planner (Planning for Policy "
         "Search) and write every transition into a Minari dataset.",
+        epilog="To check a dataset: pps-explore validate DATASET_ID replays every stored "
+        "transition on the real env (see pps-explore validate --help).",
     )
+    parser.add_argument("--version", action="version", version=f"pps-explore {__version__}")
     parser.add_argument(
         "--env",
         required=True,

@@ -108,6 +108,18 @@ def test_bad_input_is_one_line_and_writes_nothing(args, message, minari_root) ->
     assert _datasets(minari_root) == []
 
 
+def test_version_and_help_name_the_package_and_validate(minari_root) -> None:
+    from importlib.metadata import version
+
+    out = _run(["--version"], minari_root)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"pps-explore {version('pps-explore')}"
+    helped = _run(["--help"], minari_root)
+    assert helped.returncode == 0
+    assert "pps-explore validate DATASET_ID" in " ".join(helped.stdout.split())
+    assert _datasets(minari_root) == []
+
+
 def test_unusable_dataset_root_is_one_line(tmp_path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
