@@ -5,10 +5,11 @@ root, and writes a Markdown report:
 
 1. every bad input tried: the exit status, the one line on stderr, and whether
    anything was left in the Minari root;
-2. interrupt-and-resume trials: SIGINT or SIGTERM at a random moment of a
-   DoubleIntegrator run, then the same command with ``--resume``; the resumed
-   dataset's digest (SHA-256 over every array of every episode) is compared with an
-   uninterrupted run's.
+2. interrupt-and-resume trials: SIGINT or SIGTERM at a random step of a
+   DoubleIntegrator run's exploration (read off its progress bar, so that the moment
+   does not depend on how fast or busy the machine is), then the same command with
+   ``--resume``; the resumed dataset's digest (SHA-256 over every array of every
+   episode) is compared with an uninterrupted run's.
 
 Usage::
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 import os
 import platform
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -173,35 +175,72 @@ def _digest(root: Path, dataset_id: str) -> str:
     return out.stdout.strip()
 
 
+# tqdm's count with unit_scale, e.g. "12.3k/30.0k" (the desc holds no digit before "/")
+_BAR_COUNT = re.compile(rb"(\d+(?:\.\d+)?)([kM]?)/\d")
+_SCALE = {b"": 1, b"k": 1_000, b"M": 1_000_000}
+
+
+def bar_count(text: bytes) -> int | None:
+    """The step count of the last progress-bar update in ``text`` (None: no bar yet)."""
+    found = _BAR_COUNT.findall(text)
+    if not found:
+        return None
+    number, scale = found[-1]
+    return round(float(number) * _SCALE[scale])
+
+
+def _signal_at_step(
+    proc: subprocess.Popen, target: int, signum: int, timeout: float = 300
+) -> tuple[int | None, float, bytes]:
+    """Signal ``proc`` once its progress bar shows ``target`` steps or more.
+
+    Returns:
+        ``(the count shown when signalled or None if it ended first, seconds from the
+        start to the signal, all of its stderr)``.
+    """
+    start = time.perf_counter()
+    fd = proc.stderr.fileno()
+    seen = b""
+    shown = None
+    while time.perf_counter() - start < timeout:
+        chunk = os.read(fd, 65536)
+        if not chunk:  # the run ended before the bar reached the target
+            return None, time.perf_counter() - start, seen
+        seen += chunk
+        shown = bar_count(seen[-256:])
+        if shown is not None and shown >= target:
+            break
+    proc.send_signal(signum)
+    return shown, time.perf_counter() - start, seen + proc.stderr.read()
+
+
 def resume_rows(trials: int, seed: int) -> tuple[str, list[dict]]:
-    """Interrupt ``trials`` runs at random moments and resume each; one row per trial."""
+    """Interrupt ``trials`` runs at random steps and resume each; one row per trial."""
     rng = random.Random(seed)
     args = ["--env", RESUME_ENV, "--steps", str(RESUME_STEPS)]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        start = time.perf_counter()
         _run([*args, "--dataset-id", "rel/ref-v0"], root).check_returncode()
-        reference_s = time.perf_counter() - start
         reference = _digest(root, "rel/ref-v0")
         for i in range(trials):
             signum = rng.choice([signal.SIGINT, signal.SIGTERM])
-            delay = rng.uniform(0.5, 0.9 * reference_s)
+            target = rng.randint(RESUME_STEPS // 50, RESUME_STEPS * 19 // 20)
             dataset_id = f"rel/res{i}-v0"
-            proc = subprocess.Popen(
-                [EXE, *args, "--dataset-id", dataset_id, "--no-progress"],
+            proc = subprocess.Popen(  # with its progress bar, on stderr
+                [EXE, *args, "--dataset-id", dataset_id],
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
-                text=True,
                 env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
             )
-            time.sleep(delay)
-            proc.send_signal(signum)
-            _, err = proc.communicate(timeout=300)
-            line = err.strip().splitlines()[-1] if err.strip() else ""
+            _, delay, raw = _signal_at_step(proc, target, signum)
+            proc.wait(timeout=300)
+            err = raw.decode(errors="replace").strip()
+            line = err.splitlines()[-1] if err else ""  # splitlines also splits at \r
             row = {
                 "trial": i,
                 "signal": signal.Signals(signum).name,
+                "target": target,
                 "delay_s": delay,
                 "exit": proc.returncode,
                 "saved_at": "",
@@ -246,19 +285,20 @@ def render(bad: list[dict], reference: str, resumes: list[dict], seconds: float)
         "",
         "## Interrupt and resume",
         "",
-        f"`pps-explore --env {RESUME_ENV} --steps {RESUME_STEPS}` got SIGINT or SIGTERM at a "
-        "random moment, then the same command with `--resume` ran to the end. The resumed "
+        f"`pps-explore --env {RESUME_ENV} --steps {RESUME_STEPS}` got SIGINT or SIGTERM "
+        "once its progress bar showed a random step of the exploration (drawn from 2 to 95 "
+        "% of it), then the same command with `--resume` ran to the end. The resumed "
         f"dataset's SHA-256 over all arrays is compared with an uninterrupted run's "
         f"(`{reference[:16]}...`). {saved} of {len(resumes)} runs saved a checkpoint; "
         f"{equal} of {saved} resumed to an equal dataset.",
         "",
-        "| trial | signal | after (s) | exit | checkpoint at (steps) | outcome |",
-        "|---|---|---|---|---|---|",
+        "| trial | signal | at step | after (s) | exit | checkpoint at (steps) | outcome |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in resumes:
         out.append(
-            f"| {r['trial']} | {r['signal']} | {r['delay_s']:.1f} | {r['exit']} | "
-            f"{r['saved_at']} | {r['outcome']} |"
+            f"| {r['trial']} | {r['signal']} | {r['target']} | {r['delay_s']:.1f} | "
+            f"{r['exit']} | {r['saved_at']} | {r['outcome']} |"
         )
     return "\n".join(out) + "\n"
 
@@ -267,7 +307,12 @@ def main(argv: list[str] | None = None) -> None:
     """Run the report."""
     parser = OneLineParser(prog="python -m baselines.reliability_report", description=__doc__)
     parser.add_argument("--trials", type=positive_int, default=10, help="resume trials")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="seed of the delays")
+    parser.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=0,
+        help="seed of the signals and the steps they land at",
+    )
     parser.add_argument("--out", type=Path, default=None, help="Markdown file (default: print)")
     args = parser.parse_args(argv)
     start = time.perf_counter()
