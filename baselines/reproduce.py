@@ -335,7 +335,7 @@ class Preset:
     def config(self) -> dict[str, Any]:
         """What the results depend on besides the grid's axes (envs, seeds, collectors)."""
         data = dataclasses.asdict(self)
-        for key in ("summary", "envs", "seeds", "collectors"):
+        for key in NOT_CONFIG:
             data.pop(key)
         return json.loads(json.dumps(data))
 
@@ -346,6 +346,13 @@ class Preset:
     def algo_kwargs(self) -> dict[str, Any]:
         """SB3 constructor arguments of the online collectors."""
         return dict(self.collector_kwargs)
+
+
+NOT_CONFIG = ("summary", "envs", "seeds", "collectors")
+"""Preset fields outside :meth:`Preset.config`: the grid's axes (an invocation selects
+among them) and the description. ``preset.json`` files written before ``--collectors``
+selected among the collectors also hold ``collectors``; that is not a difference
+(:func:`_config_differences`)."""
 
 
 PRESETS: dict[str, Preset] = {
@@ -1782,10 +1789,12 @@ def _config_differences(old: Mapping[str, Any], config: Mapping[str, Any]) -> li
     """The keys in which a recorded ``preset.json`` and a preset's ``config()`` differ.
 
     A key that only one of them holds differs, even if the other's value is ``None``, so
-    the list is empty exactly when the two are equal.
+    the list is empty exactly when the two are equal, but for the grid's axes
+    (:data:`NOT_CONFIG`), which older records hold and which are not configuration.
     """
     absent = object()
-    return sorted(k for k in set(old) | set(config) if old.get(k, absent) != config.get(k, absent))
+    keys = (set(old) | set(config)) - set(NOT_CONFIG)
+    return sorted(k for k in keys if old.get(k, absent) != config.get(k, absent))
 
 
 def _other_configuration(out: Path, preset: Preset) -> list[str]:
@@ -2012,7 +2021,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             },
         }
         _record_run(out, run_info)
-    for name in ("coverage_md", "coverage_csv", "returns_csv"):
+    for name in ("coverage_md", "coverage_csv", "returns_md", "returns_csv"):
         _say(f"wrote {paths[name]}")
     if busy:
         _say(

@@ -239,6 +239,36 @@ def test_config_differences_are_empty_only_for_equal_configs():
     assert reproduce._config_differences(old, config) == ["extra", "offline_steps"]
 
 
+def test_grid_axes_in_an_older_record_are_no_difference():
+    """Records made before ``--collectors`` hold the collectors; they are an axis now."""
+    config = SMOKE.config()
+    assert "collectors" not in config
+    old = {**config, "collectors": ["pps", "ddpg", "sac"], "seeds": [0], "envs": ["x"]}
+    assert reproduce._config_differences(old, config) == []
+    assert reproduce._config_differences({**old, "offline_steps": 1}, config) == ["offline_steps"]
+
+
+@pytest.mark.parametrize(
+    "record",
+    sorted((Path(reproduce.__file__).parent / "results").glob("*/preset.json")),
+    ids=lambda p: p.parent.name,
+)
+def test_every_committed_results_dir_is_accepted_by_its_preset(record, tmp_path, capsys):
+    """The commands on docs/reproduction.md rerun in the committed dirs (not refused).
+
+    The quick preset's dir was refused (``collectors differ``) from the day the
+    collectors became an axis, though the page said its command would skip every cell.
+    """
+    old = json.loads(record.read_text())
+    preset = reproduce.PRESETS[old["name"]]
+    assert reproduce._config_differences(old, preset.config()) == []
+    out = tmp_path / record.parent.name
+    out.mkdir()
+    (out / "preset.json").write_text(record.read_text())
+    reproduce._check_out_dir(out, preset)  # exits 2 on a refusal
+    assert (out / "preset.json").read_text() == record.read_text()  # the record is kept
+
+
 def test_run_json_waits_for_the_invocation_that_holds_the_out_dir(tmp_path):
     """Two invocations into one out dir that end together both land in run.json."""
     first = {"started": "first", "cells": {"done": 1, "skipped": 0, "failed": 0}}
