@@ -96,9 +96,17 @@ def dataset_exists(dataset_id: str) -> bool:
 
 
 def validate_dataset_id(dataset_id: str) -> None:
-    """Raise ``ValueError`` with a one-line hint if Minari would reject the id."""
+    """Raise ``ValueError`` with a one-line hint if Minari would reject the id.
+
+    A missing or malformed ``-v<number>`` suffix gets a suggestion Minari accepts;
+    anything but a ``str`` is a ``TypeError``.
+    """
     from minari.dataset.minari_dataset import parse_dataset_id
 
+    if not isinstance(dataset_id, str):
+        raise TypeError(
+            f"a dataset id is a str such as 'pps/acrobot-cont/aqr-rrt-v0', got {dataset_id!r}"
+        )
     general = (
         f"invalid dataset id {dataset_id!r}: use (namespace/)name-v<version>, "
         "e.g. pps/acrobot-cont/aqr-rrt-v0"
@@ -139,6 +147,7 @@ def check_new_dataset_id(dataset_id: str, overwrite: bool = False) -> Path:
 
     Raises:
         ValueError: For an id Minari would reject.
+        TypeError: For an id that is not a ``str``.
         FileExistsError: If the dataset exists and ``overwrite`` is false.
     """
     validate_dataset_id(dataset_id)

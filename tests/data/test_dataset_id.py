@@ -66,3 +66,9 @@ def test_other_bad_ids_say_the_form(dataset_id: str, reason: str) -> None:
     assert not _minari_accepts(dataset_id)
     with pytest.raises(ValueError, match=re.escape(reason)):
         validate_dataset_id(dataset_id)
+
+
+@pytest.mark.parametrize("dataset_id", [None, 5, b"ns/x-v0", ["ns/x-v0"]])
+def test_a_non_string_id_is_a_type_error(dataset_id) -> None:
+    with pytest.raises(TypeError, match="a dataset id is a str"):
+        validate_dataset_id(dataset_id)
