@@ -92,6 +92,7 @@ from pps_explore import (
     resolve_env_id,
     write_dataset,
 )
+from pps_explore.checks import check_positive_int
 from pps_explore.provenance import machine_info
 
 __all__ = [
@@ -348,12 +349,6 @@ def hyperparameters(model: Any) -> dict[str, Any]:
     return _jsonable(hp)
 
 
-def _check_count(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
 def _build_model(
     algo: str,
     env: gym.Env,
@@ -479,9 +474,9 @@ def _plan(
     """Check the arguments of :func:`collect` (see there for the exceptions)."""
     if algo not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algo!r}: use one of {', '.join(ALGORITHMS)}")
-    steps = _check_count("steps", steps)
-    eval_every = _check_count("eval_every", eval_every)
-    eval_episodes = _check_count("eval_episodes", eval_episodes)
+    steps = check_positive_int("steps", steps)
+    eval_every = check_positive_int("eval_every", eval_every)
+    eval_episodes = check_positive_int("eval_episodes", eval_episodes)
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     seed = int(seed)

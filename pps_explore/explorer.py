@@ -23,6 +23,7 @@ from pps_explore.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
+from pps_explore.checks import check_positive_int
 from pps_explore.data.writer import (
     Episode,
     check_new_dataset_id,
@@ -49,12 +50,6 @@ def default_dataset_id(env_id: str, collector: str = "aqr-rrt", version: int = 0
     name = re.sub(r"-v\d+$", "", name).lower()
     name = re.sub(r"[^a-z0-9_-]+", "-", name)
     return f"pps/{name}/{collector}-v{version}"
-
-
-def _check_n_steps(n_steps: object) -> None:
-    """Raise ``ValueError`` unless ``n_steps`` is a positive integer (not a bool)."""
-    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps <= 0:
-        raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
 
 
 class PlannerExplorer:
@@ -140,7 +135,7 @@ class PlannerExplorer:
         Raises:
             RuntimeError: If ``MAX_CONSECUTIVE_EMPTY`` targets in a row give no step.
         """
-        _check_n_steps(n_steps)
+        check_positive_int("n_steps", n_steps)
         if not self._started:
             self._start()
         limit = (
@@ -269,7 +264,7 @@ class PlannerExplorer:
         """
         from pps_explore import __version__
 
-        _check_n_steps(n_steps)
+        check_positive_int("n_steps", n_steps)
         if checkpoint_every is not None and not (
             isinstance(checkpoint_every, int | float | np.integer | np.floating)
             and not isinstance(checkpoint_every, bool)

@@ -1,0 +1,19 @@
+"""Argument checks shared by the API and the baselines' collectors."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def check_positive_int(name: str, value: Any) -> int:
+    """``value`` as an ``int``; ``ValueError`` unless it is an integer >= 1 (not a bool).
+
+    Args:
+        name: The argument's name, for the message (``n_steps must be ...``).
+        value: What was passed.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
