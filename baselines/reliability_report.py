@@ -191,27 +191,27 @@ def bar_count(text: bytes) -> int | None:
 
 def _signal_at_step(
     proc: subprocess.Popen, target: int, signum: int, timeout: float = 300
-) -> tuple[int | None, float, bytes]:
+) -> tuple[float, bytes]:
     """Signal ``proc`` once its progress bar shows ``target`` steps or more.
 
+    A run that ends first is not signalled (its exit status 0 says so).
+
     Returns:
-        ``(the count shown when signalled or None if it ended first, seconds from the
-        start to the signal, all of its stderr)``.
+        ``(seconds from the start to the signal or the end, all of its stderr)``.
     """
     start = time.perf_counter()
     fd = proc.stderr.fileno()
     seen = b""
-    shown = None
     while time.perf_counter() - start < timeout:
         chunk = os.read(fd, 65536)
         if not chunk:  # the run ended before the bar reached the target
-            return None, time.perf_counter() - start, seen
+            return time.perf_counter() - start, seen
         seen += chunk
         shown = bar_count(seen[-256:])
         if shown is not None and shown >= target:
             break
     proc.send_signal(signum)
-    return shown, time.perf_counter() - start, seen + proc.stderr.read()
+    return time.perf_counter() - start, seen + proc.stderr.read()
 
 
 def resume_rows(trials: int, seed: int) -> tuple[str, list[dict]]:
@@ -233,7 +233,7 @@ def resume_rows(trials: int, seed: int) -> tuple[str, list[dict]]:
                 stderr=subprocess.PIPE,
                 env={**os.environ, "MINARI_DATASETS_PATH": str(root)},
             )
-            _, delay, raw = _signal_at_step(proc, target, signum)
+            delay, raw = _signal_at_step(proc, target, signum)
             proc.wait(timeout=300)
             err = raw.decode(errors="replace").strip()
             line = err.splitlines()[-1] if err else ""  # splitlines also splits at \r
