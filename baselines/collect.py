@@ -93,6 +93,7 @@ from pps_explore import (
     write_dataset,
 )
 from pps_explore.checks import check_positive_int
+from pps_explore.envs.registration import gymnasium_counterpart_hint
 from pps_explore.provenance import machine_info
 
 __all__ = [
@@ -524,6 +525,7 @@ def _plan(
             if not isinstance(space, gym.spaces.Box):
                 raise TypeError(
                     f"{algo.upper()} needs a Box {name.replace('_', ' ')}, got {space} for {env_id}"
+                    + gymnasium_counterpart_hint(env_id)
                 )
     finally:
         env.close()

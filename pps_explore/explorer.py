@@ -30,6 +30,7 @@ from pps_explore.data.writer import (
     estimated_size,
     write_dataset,
 )
+from pps_explore.envs.registration import gymnasium_counterpart_hint
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
@@ -82,9 +83,20 @@ class PlannerExplorer:
         self, env: gym.Env, config: PlannerConfig | None = None, *, blas_threads: int | None = 1
     ) -> None:
         """Wrap ``env`` (see the class docstring)."""
-        self.base = as_linearizable(env)
         if not isinstance(env.action_space, gym.spaces.Box):
-            raise TypeError(f"PlannerExplorer needs a Box action space, got {env.action_space}")
+            # checked first: no adapter can give a discrete env what the planner needs
+            raise TypeError(
+                f"{type(env.unwrapped).__name__} has the action space {env.action_space}: the "
+                "planner steers with continuous actions and needs a Box action space"
+                + gymnasium_counterpart_hint(env.spec.id if env.spec is not None else None)
+            )
+        try:
+            self.base = as_linearizable(env)
+        except TypeError as exc:
+            hint = gymnasium_counterpart_hint(env.spec.id if env.spec is not None else None)
+            if not hint:
+                raise
+            raise TypeError(f"{exc}{hint}") from None
         self.env = env
         env_id = env.spec.id if env.spec is not None else None
         self.config = config if config is not None else default_config(env_id)

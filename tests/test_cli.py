@@ -84,6 +84,8 @@ def test_small_run_writes_a_dataset_and_summary(minari_root, tmp_path) -> None:
     [
         (["--env", "Acrobat", "--steps", "100"], "unknown env 'Acrobat'"),
         (["--env", "Pendulum-v1", "--steps", "100"], "linearizable-env contract"),
+        (["--env", "Acrobot-v1", "--steps", "100"], "Discrete(3)"),
+        (["--env", "MountainCarContinuous-v0", "--steps", "100"], "alias MountainCar-cont"),
         (["--env", "Acrobot-cont", "--steps", "abc"], "whole number"),
         (["--env", "Acrobot-cont", "--steps", "0"], "positive"),
         (["--env", "Acrobot-cont", "--steps", "-5"], "positive"),

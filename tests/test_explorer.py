@@ -7,8 +7,30 @@ from pps_explore.planning.config import PlannerConfig, default_config
 
 
 def test_env_without_contract_is_a_type_error() -> None:
-    with pytest.raises(TypeError, match="linearize"):
+    with pytest.raises(TypeError, match="linearize") as info:
         PlannerExplorer(gym.make("Pendulum-v1"))
+    assert "paper's version" not in str(info.value)  # no counterpart among the paper's envs
+
+
+def test_discrete_env_is_refused_for_its_actions_not_the_contract() -> None:
+    """No adapter makes a discrete env steerable: the error says so first."""
+    with pytest.raises(TypeError, match=r"action space Discrete\(2\).*needs a Box") as info:
+        PlannerExplorer(gym.make("CartPole-v1"))
+    assert "contract" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "alias"),
+    [
+        ("Acrobot-v1", "Acrobot-cont"),
+        ("MountainCar-v0", "MountainCar-cont"),
+        ("MountainCarContinuous-v0", "MountainCar-cont"),
+    ],
+)
+def test_gymnasium_originals_of_paper_envs_name_the_alias(env_id, alias) -> None:
+    with pytest.raises(TypeError, match=f"paper's version of {env_id} is the alias {alias} "):
+        PlannerExplorer(gym.make(env_id))
+    PlannerExplorer(gym.make(f"pps_explore/{alias}-v0"))  # and the alias is what works
 
 
 @pytest.mark.parametrize("n_steps", [0, -5, 2.5, "100", float("nan"), True, np.int64(0)])

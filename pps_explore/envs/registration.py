@@ -37,6 +37,32 @@ ALIASES: dict[str, str] = {alias: spec[0] for alias, spec in _ENVS.items()}
 
 PAPER_ENV_IDS: tuple[str, ...] = tuple(ALIASES.values())
 
+# Gymnasium's own ids of the envs two paper envs are made from -> the paper env's alias
+_GYMNASIUM_COUNTERPARTS: dict[str, str] = {
+    "Acrobot-v1": "Acrobot-cont",
+    "MountainCar-v0": "MountainCar-cont",
+    "MountainCarContinuous-v0": "MountainCar-cont",
+}
+
+
+def gymnasium_counterpart_hint(env_id: str | None) -> str:
+    """``"; the paper's version of <id> is the alias <alias> ..."`` for such a Gymnasium id.
+
+    Gymnasium's ``Acrobot-v1`` (discrete torques) and ``MountainCarContinuous-v0`` lack the
+    linearizable-env contract; ``Acrobot-cont`` and ``MountainCar-cont`` are the same
+    dynamics with it (docs/environments.md). Empty for every other id.
+
+    Args:
+        env_id: A Gymnasium id, or ``None``.
+
+    Returns:
+        The hint to append to an error message, or ``""``.
+    """
+    alias = _GYMNASIUM_COUNTERPARTS.get(env_id or "")
+    if alias is None:
+        return ""
+    return f"; the paper's version of {env_id} is the alias {alias} (Gymnasium id {ALIASES[alias]})"
+
 
 def register_envs() -> None:
     """Register the paper environments with Gymnasium (idempotent)."""

@@ -304,6 +304,8 @@ def test_api_rejects_bad_arguments_before_training(runs, tmp_path, monkeypatch) 
         kwargs.update(override)
         with pytest.raises(exc):
             collect(**kwargs)
+    with pytest.raises(TypeError, match="paper's version of Acrobot-v1 is the alias Acrobot-cont"):
+        collect("ddpg", "Acrobot-v1", 10, curve_path=curve)  # Gymnasium's discrete original
     curve.write_text("")
     with pytest.raises(FileExistsError, match="curve file"):
         collect("sac", "DoubleIntegrator", 10, dataset_id="new/one-v0", curve_path=curve)
