@@ -205,8 +205,12 @@ def validate_main(argv: list[str]) -> None:
     import minari
 
     from pps_explore.data.validate import validate_dataset
-    from pps_explore.data.writer import dataset_exists
+    from pps_explore.data.writer import dataset_exists, validate_dataset_id
 
+    try:
+        validate_dataset_id(args.dataset_id)
+    except ValueError as exc:
+        _fail(str(exc))
     try:
         if not dataset_exists(args.dataset_id):
             _fail(

@@ -197,3 +197,6 @@ def test_validate_accepts_a_dataset_and_names_what_differs(minari_root) -> None:
     missing = _run(["validate", "val/mc/nothing-v0"], minari_root)
     assert missing.returncode == 2 and "not found" in missing.stderr
     assert len(missing.stderr.strip().splitlines()) == 1
+    versionless = _run(["validate", "val/mc/x"], minari_root)  # the id the writers would hint
+    assert versionless.returncode == 2 and "e.g. val/mc/x-v0" in versionless.stderr
+    assert len(versionless.stderr.strip().splitlines()) == 1
