@@ -30,10 +30,13 @@ RUN_ARGS ?= --overwrite
 run: $(CORE_STAMP)
 	$(VENV)/bin/pps-explore --env Acrobot-cont --steps 1e5 $(RUN_ARGS)
 
+# pytest in TEST_WORKERS processes (pytest-xdist), one test file per process at a time
+# (module fixtures are built once); TEST_WORKERS=0 runs it in this process alone.
+TEST_WORKERS ?= 2
 test: $(ALL_STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(ALL_STAMP)
 	$(VENV)/bin/ruff check .
