@@ -83,22 +83,21 @@ class PlannerExplorer:
         self, env: gym.Env, config: PlannerConfig | None = None, *, blas_threads: int | None = 1
     ) -> None:
         """Wrap ``env`` (see the class docstring)."""
+        env_id = env.spec.id if env.spec is not None else None
+        hint = gymnasium_counterpart_hint(env_id)
         if not isinstance(env.action_space, gym.spaces.Box):
             # checked first: no adapter can give a discrete env what the planner needs
             raise TypeError(
                 f"{type(env.unwrapped).__name__} has the action space {env.action_space}: the "
-                "planner steers with continuous actions and needs a Box action space"
-                + gymnasium_counterpart_hint(env.spec.id if env.spec is not None else None)
+                f"planner steers with continuous actions and needs a Box action space{hint}"
             )
         try:
             self.base = as_linearizable(env)
         except TypeError as exc:
-            hint = gymnasium_counterpart_hint(env.spec.id if env.spec is not None else None)
             if not hint:
                 raise
             raise TypeError(f"{exc}{hint}") from None
         self.env = env
-        env_id = env.spec.id if env.spec is not None else None
         self.config = config if config is not None else default_config(env_id)
         self.planner = AQRRRT(self.base, env.action_space, self.config)
         self.blas_threads = blas_threads

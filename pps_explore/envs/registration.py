@@ -50,7 +50,8 @@ def gymnasium_counterpart_hint(env_id: str | None) -> str:
 
     Gymnasium's ``Acrobot-v1`` (discrete torques) and ``MountainCarContinuous-v0`` lack the
     linearizable-env contract; ``Acrobot-cont`` and ``MountainCar-cont`` are the same
-    dynamics with it (docs/environments.md). Empty for every other id.
+    dynamics with it (docs/environments.md). ``MountainCar-v0``, the discrete car, points
+    to ``MountainCar-cont`` too. Empty for every other id.
 
     Args:
         env_id: A Gymnasium id, or ``None``.
