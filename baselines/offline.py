@@ -66,6 +66,7 @@ from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
 from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
+from pps_explore.data.writer import load_local_dataset
 
 __all__ = [
     "BATCH_SIZE",
@@ -653,7 +654,8 @@ def train_offline(
     while this runs (restored afterwards).
 
     Args:
-        dataset_id: A local Minari dataset id (read with ``minari.load_dataset``).
+        dataset_id: A local Minari dataset id (read with
+            :func:`~pps_explore.data.writer.load_local_dataset`).
         learner: ``"d3rlpy-sac"`` or ``"sb3-sac"``.
         steps: Learning (gradient) steps, positive.
         seed: Seed of the learner (networks and batch sampling).
@@ -674,12 +676,11 @@ def train_offline(
 
     Raises:
         FileNotFoundError: If the dataset is not in the local Minari root.
-        ValueError: For a bad argument or an unusable dataset.
+        ValueError: For a bad argument (an id without its version included) or an
+            unusable dataset.
         TypeError: For non-Box spaces.
         RuntimeError: If the learner's env was stepped or reset during training.
     """
-    import minari
-
     for name, value in (("steps", steps), ("eval_every", eval_every)):
         if not isinstance(value, int | np.integer) or value < 1:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
@@ -689,7 +690,7 @@ def train_offline(
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     if learner not in LEARNERS:
         raise ValueError(f"unknown learner {learner!r}; choose from {', '.join(LEARNERS)}")
-    dataset = minari.load_dataset(dataset_id)
+    dataset = load_local_dataset(dataset_id)
     return _train(
         dataset,
         learner,
@@ -878,10 +879,8 @@ def _quiet_d3rlpy_info_logs() -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m baselines.offline``: train, write the curve, print where it went."""
     args = _parser().parse_args(argv)
-    import minari
-
     try:
-        dataset = minari.load_dataset(args.dataset)
+        dataset = load_local_dataset(args.dataset)
     except FileNotFoundError:
         root = os.environ.get("MINARI_DATASETS_PATH", "~/.minari/datasets")
         fail(

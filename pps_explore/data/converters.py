@@ -21,9 +21,9 @@ if TYPE_CHECKING:
 def _as_dataset(dataset: Any) -> Any:
     """``dataset`` itself, or the local Minari dataset with that id (a ``str``)."""
     if isinstance(dataset, str):
-        import minari
+        from pps_explore.data.writer import load_local_dataset
 
-        return minari.load_dataset(dataset)  # FileNotFoundError names the id and root
+        return load_local_dataset(dataset)
     if not hasattr(dataset, "iterate_episodes"):
         raise TypeError(
             "expected a minari.MinariDataset or a local dataset id such as "

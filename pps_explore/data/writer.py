@@ -95,6 +95,19 @@ def dataset_exists(dataset_id: str) -> bool:
     return (dataset_path(dataset_id) / "data").exists()
 
 
+def load_local_dataset(dataset_id: str) -> Any:
+    """``minari.load_dataset(dataset_id)`` after :func:`validate_dataset_id`.
+
+    An id without its ``-v<number>`` gets the id check's hint (a ``ValueError``), not
+    Minari's "not found"; a well-formed id that is not there is Minari's
+    ``FileNotFoundError``, which names the id and the root.
+    """
+    import minari
+
+    validate_dataset_id(dataset_id)
+    return minari.load_dataset(dataset_id)
+
+
 def validate_dataset_id(dataset_id: str) -> None:
     """Raise ``ValueError`` with a one-line hint if Minari would reject the id.
 

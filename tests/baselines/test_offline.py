@@ -325,6 +325,8 @@ def test_api_rejects_bad_arguments(di) -> None:
         train_offline(DI_ID, "sb3-sac", 10, 0, hidden=())
     with pytest.raises(FileNotFoundError):
         train_offline("test/nothing/here-v0", "sb3-sac", 10, 0)
+    with pytest.raises(ValueError, match="needs a version suffix"):
+        train_offline("test/nothing/here", "sb3-sac", 10, 0)
 
 
 # --------------------------------------------------------------------------- CLI
@@ -367,6 +369,7 @@ def test_cli_tiny_run(di_root, tmp_path, learner, progress) -> None:
     [
         (["--dataset", DI_ID, "--learner", "cql", "--steps", "10"], "invalid choice: 'cql'"),
         (["--dataset", "test/nothing/here-v0", "--learner", "sb3-sac"], "minari list local"),
+        (["--dataset", "test/nothing/here", "--learner", "sb3-sac"], "e.g. test/nothing/here-v0"),
         (["--dataset", DI_ID, "--learner", "sb3-sac", "--steps", "0"], "--steps"),
     ],
 )

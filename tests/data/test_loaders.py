@@ -528,6 +528,8 @@ def test_converters_name_what_they_take(name, loaders_root, monkeypatch) -> None
     convert = getattr(converters, name)
     with pytest.raises(FileNotFoundError, match="test/nothing/here-v0"):
         convert("test/nothing/here-v0")
+    with pytest.raises(ValueError, match="e.g. test/doubleintegrator/loaders-v0"):
+        convert("test/doubleintegrator/loaders")  # the id without its version: the hint
     for wrong in (None, 42, ["test/doubleintegrator/loaders-v0"]):
         with pytest.raises(TypeError, match="expected a minari.MinariDataset or a local"):
             convert(wrong)
