@@ -66,6 +66,7 @@ from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
 from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
+from pps_explore.checks import check_positive_int
 from pps_explore.data.writer import load_local_dataset
 
 __all__ = [
@@ -681,11 +682,9 @@ def train_offline(
         TypeError: For non-Box spaces.
         RuntimeError: If the learner's env was stepped or reset during training.
     """
-    for name, value in (("steps", steps), ("eval_every", eval_every)):
-        if not isinstance(value, int | np.integer) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    if not isinstance(eval_episodes, int | np.integer) or eval_episodes < 1:
-        raise ValueError(f"eval_episodes must be a positive integer, got {eval_episodes!r}")
+    steps = check_positive_int("steps", steps)
+    eval_every = check_positive_int("eval_every", eval_every)
+    eval_episodes = check_positive_int("eval_episodes", eval_episodes)
     if not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     if learner not in LEARNERS:
@@ -694,10 +693,10 @@ def train_offline(
     return _train(
         dataset,
         learner,
-        int(steps),
+        steps,
         int(seed),
-        eval_every=int(eval_every),
-        eval_episodes=int(eval_episodes),
+        eval_every=eval_every,
+        eval_episodes=eval_episodes,
         out=Path(out) if out is not None else default_curve_path(dataset_id, learner, seed),
         hidden=tuple(hidden),
         batch_size=batch_size,

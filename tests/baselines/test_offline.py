@@ -317,6 +317,8 @@ def test_default_curve_path() -> None:
 def test_api_rejects_bad_arguments(di) -> None:
     with pytest.raises(ValueError, match="steps"):
         train_offline(DI_ID, "sb3-sac", 0, 0)
+    with pytest.raises(ValueError, match="steps must be a positive integer, got True"):
+        train_offline(DI_ID, "sb3-sac", True, 0)  # as collect and the explorer refuse it
     with pytest.raises(ValueError, match="unknown learner"):
         train_offline(DI_ID, "cql", 10, 0)
     with pytest.raises(ValueError, match="seed"):
