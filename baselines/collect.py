@@ -92,7 +92,7 @@ from pps_explore import (
     resolve_env_id,
     write_dataset,
 )
-from pps_explore.checks import check_positive_int
+from pps_explore.checks import check_positive_int, check_seed
 from pps_explore.envs.registration import gymnasium_counterpart_hint
 from pps_explore.provenance import machine_info
 
@@ -478,9 +478,8 @@ def _plan(
     steps = check_positive_int("steps", steps)
     eval_every = check_positive_int("eval_every", eval_every)
     eval_episodes = check_positive_int("eval_episodes", eval_episodes)
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    seed = int(seed)
+    seed = check_seed(seed)
+    eval_seed = seed if eval_seed is None else check_seed(eval_seed, "eval_seed")
     if noise_sigma is not None and algo != "ddpg":
         raise ValueError(
             f"noise_sigma is DDPG's exploration noise; {algo.upper()} explores with its "
@@ -538,7 +537,7 @@ def _plan(
         overwrite=overwrite,
         eval_every=eval_every,
         eval_episodes=eval_episodes,
-        eval_seed=seed if eval_seed is None else int(eval_seed),
+        eval_seed=eval_seed,
         curve_path=curve,
         policy_kwargs=pkw,
         algo_kwargs=extra,

@@ -66,7 +66,7 @@ from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
 from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
-from pps_explore.checks import check_positive_int
+from pps_explore.checks import check_positive_int, check_seed
 from pps_explore.data.writer import load_local_dataset
 
 __all__ = [
@@ -685,8 +685,8 @@ def train_offline(
     steps = check_positive_int("steps", steps)
     eval_every = check_positive_int("eval_every", eval_every)
     eval_episodes = check_positive_int("eval_episodes", eval_episodes)
-    if not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    seed = check_seed(seed)
+    eval_seed = seed if eval_seed is None else check_seed(eval_seed, "eval_seed")
     if learner not in LEARNERS:
         raise ValueError(f"unknown learner {learner!r}; choose from {', '.join(LEARNERS)}")
     dataset = load_local_dataset(dataset_id)
@@ -694,14 +694,14 @@ def train_offline(
         dataset,
         learner,
         steps,
-        int(seed),
+        seed,
         eval_every=eval_every,
         eval_episodes=eval_episodes,
         out=Path(out) if out is not None else default_curve_path(dataset_id, learner, seed),
         hidden=tuple(hidden),
         batch_size=batch_size,
         progress=progress,
-        eval_seed=int(seed if eval_seed is None else eval_seed),
+        eval_seed=eval_seed,
         on_eval=on_eval,
     )
 

@@ -17,3 +17,18 @@ def check_positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
+
+
+def check_seed(value: Any, name: str = "seed") -> int:
+    """``value`` as an ``int``; ``ValueError`` unless it is an integer >= 0 (not a bool).
+
+    NumPy integers (``np.arange(10)``'s items) are accepted and returned as ``int``, so
+    they can go to Gymnasium's ``reset(seed=...)`` and into JSON metadata.
+
+    Args:
+        value: What was passed.
+        name: The argument's name, for the message (``seed must be ...``).
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+    return int(value)

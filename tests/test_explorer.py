@@ -1,3 +1,5 @@
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -126,9 +128,14 @@ def test_config_json_round_trip_and_validation() -> None:
         {"sampler": "nope"},
         {"r_diag": (0.0,)},
         {"seed": -1},
+        {"seed": True},  # a bool is not a seed (as collect and train_offline say)
+        {"seed": 2.0},
         {"q_terminal_factor": float("nan")},
     ):
         with pytest.raises(ValueError):
             PlannerConfig(**bad)
+    numpy_seed = PlannerConfig(seed=np.arange(10)[3])  # a loop over np.arange's seeds
+    assert type(numpy_seed.seed) is int and numpy_seed == PlannerConfig(seed=3)
+    assert json.loads(numpy_seed.to_json())["seed"] == 3
     with pytest.raises(TypeError, match="unknown"):
         PlannerConfig.from_dict({"horizon": 3, "bogus": 1})

@@ -8,6 +8,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from pps_explore.checks import check_seed
+
 SAMPLERS = ("uniform", "reward-adaptive")
 """Target samplers :class:`PlannerConfig` accepts."""
 
@@ -124,8 +126,8 @@ class PlannerConfig:
             raise ValueError(
                 f"sampler_archive must be an integer in [1, 100000] states, got {size!r}"
             )
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        # a NumPy seed is stored as an int: it goes to reset(seed=...) and into JSON
+        object.__setattr__(self, "seed", check_seed(self.seed))
 
     def replace(self, **changes: Any) -> PlannerConfig:
         """A copy with some fields changed (validated); unknown names raise ``TypeError``."""

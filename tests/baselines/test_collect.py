@@ -288,6 +288,8 @@ def test_api_rejects_bad_arguments_before_training(runs, tmp_path, monkeypatch) 
         (ValueError, dict(steps=0)),
         (ValueError, dict(steps=True)),
         (ValueError, dict(seed=-1)),
+        (ValueError, dict(seed=True)),
+        (ValueError, dict(eval_seed=-1)),
         (ValueError, dict(eval_every=0)),
         (ValueError, dict(dataset_id="no version")),
         (ValueError, dict(algo_kwargs={"seed": 3})),

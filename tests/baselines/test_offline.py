@@ -323,6 +323,10 @@ def test_api_rejects_bad_arguments(di) -> None:
         train_offline(DI_ID, "cql", 10, 0)
     with pytest.raises(ValueError, match="seed"):
         train_offline(DI_ID, "sb3-sac", 10, -1)
+    with pytest.raises(ValueError, match="seed must be an integer >= 0, got True"):
+        train_offline(DI_ID, "sb3-sac", 10, True)
+    with pytest.raises(ValueError, match="eval_seed must be an integer >= 0, got -1"):
+        train_offline(DI_ID, "sb3-sac", 10, 0, eval_seed=-1)
     with pytest.raises(ValueError, match="hidden"):
         train_offline(DI_ID, "sb3-sac", 10, 0, hidden=())
     with pytest.raises(FileNotFoundError):
