@@ -26,8 +26,12 @@ __all__ = [
 
 
 def positive_int(text: str) -> int:
-    """An integer >= 1 (``argparse`` type); accepts ``1e3``-style counts too."""
-    return parse_count(text, what="")
+    """An integer >= 1 (``argparse`` type); accepts ``1e3``-style counts too.
+
+    Its errors name no example value (``argparse`` puts ``argument --workers:`` before
+    them): ``1e5`` is a number of steps, not of workers or repeats.
+    """
+    return parse_count(text, what="", examples="")
 
 
 def non_negative_int(text: str) -> int:

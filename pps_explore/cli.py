@@ -32,26 +32,29 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def parse_count(text: str, what: str = "steps") -> int:
+def parse_count(text: str, what: str = "steps", examples: str = "1e5 or 100000") -> int:
     """Parse a count such as ``1e5``, ``100000`` or ``100_000``.
 
     Args:
         text: The command-line value.
         what: What is counted, for the error message (``""`` for nothing).
+        examples: Values named in the error message (``""`` for none), e.g. not
+            ``1e5`` for a number of workers.
 
     Raises:
         argparse.ArgumentTypeError: Unless the value is a whole number in ``[1, 10^9]``.
     """
     of = f" of {what}" if what else ""
+    such_as = f" such as {examples}" if examples else ""
     try:
         value = float(text.replace("_", ""))
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a whole number{of} such as 1e5 or 100000, got {text!r}"
+            f"expected a whole number{of}{such_as}, got {text!r}"
         ) from None
     if not math.isfinite(value) or value != int(value) or value < 1:
         raise argparse.ArgumentTypeError(
-            f"expected a positive whole number{of} such as 1e5, got {text!r}"
+            f"expected a positive whole number{of}{such_as}, got {text!r}"
         )
     if value > MAX_STEPS:
         raise argparse.ArgumentTypeError(

@@ -207,6 +207,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
         (["--preset", "smoke", "--progress-every", "-1"], "--progress-every: expected a finite"),
         (["--preset", "smoke", "--progress-every", "inf"], "number >= 0, got 'inf'"),
         (["--preset", "smoke", "--progress-every", "often"], "expected a number >= 0, got 'often'"),
+        (
+            ["--preset", "smoke", "--workers", "0"],
+            "argument --workers: expected a positive whole number, got '0' (see",
+        ),  # no "such as 1e5": that is a number of steps
         ([], "--preset"),
     ],
 )
