@@ -94,7 +94,7 @@ from pps_explore import (
 )
 from pps_explore.checks import check_positive_int, check_seed
 from pps_explore.envs.registration import gymnasium_counterpart_hint
-from pps_explore.provenance import machine_info
+from pps_explore.provenance import machine_info, source_info
 
 __all__ = [
     "ALGORITHMS",
@@ -740,6 +740,7 @@ def _run(
         "hyperparameters": hyperparameters(model),
         "algo_kwargs": algo_kwargs,
         "pps_version": __version__,
+        "pps_source": source_info(),
         "sb3_version": stable_baselines3.__version__,
         "torch_version": torch.__version__,
         "torch_threads": torch_threads,

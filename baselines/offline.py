@@ -68,6 +68,7 @@ from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 from pps_explore.checks import check_positive_int, check_seed
 from pps_explore.data.writer import load_local_dataset
+from pps_explore.provenance import source_info
 
 __all__ = [
     "BATCH_SIZE",
@@ -816,6 +817,7 @@ def _train(
                     "numpy",
                 )
             },
+            "pps_source": source_info(),
             "python": platform.python_version(),
             "machine": platform.machine(),
         }

@@ -168,7 +168,7 @@ from baselines.cli_common import (
 )
 from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
 from baselines.torch_threads import torch_on_threads
-from pps_explore.provenance import machine_info, package_versions
+from pps_explore.provenance import machine_info, package_versions, source_info
 
 __all__ = [
     "ALL_COLLECTORS",
@@ -1826,7 +1826,7 @@ def _check_out_dir(out: Path, preset: Preset) -> None:
             fail(PROG, f"cannot write to {out}: {exc.strerror or exc}")
 
 
-RUN_SUMMARY_KEYS = ("started", "ended", "wall_s", "stage", "executor", "workers", "cells")
+RUN_SUMMARY_KEYS = ("started", "ended", "wall_s", "stage", "executor", "workers", "cells", "source")
 """What ``run.json`` keeps of each earlier invocation (``earlier_runs``)."""
 
 
@@ -2008,6 +2008,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "speed_given": getattr(executor, "speed_given", False),
             },
             "versions": _versions(),
+            "source": source_info(),
             "started": started_at,
             "ended": _now(),
             "wall_s": time.perf_counter() - t_start,

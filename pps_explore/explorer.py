@@ -34,7 +34,7 @@ from pps_explore.envs.registration import gymnasium_counterpart_hint
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
 from pps_explore.planning.rrt import AQRRRT, Extension, PlannerStats
-from pps_explore.provenance import machine_differences, machine_info
+from pps_explore.provenance import machine_differences, machine_info, source_info
 
 ALGORITHM_NAME = "AQR-RRT"
 CODE_PERMALINK = "https://github.com/pps-explore/pps-explore"
@@ -381,6 +381,7 @@ class PlannerExplorer:
         self.last_coverage = cov
         metadata = {
             "pps_version": __version__,
+            "pps_source": source_info(),
             "pps_config": self.config.to_json(),
             "seed": self.config.seed,
             "coverage": cov,

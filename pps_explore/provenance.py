@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
 from collections.abc import Mapping
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -26,6 +27,7 @@ __all__ = [
     "machine_info",
     "package_versions",
     "piqp_build",
+    "source_info",
 ]
 
 #: The packages whose versions :func:`machine_info` records: those that compute what a
@@ -41,6 +43,11 @@ REPLAY_PACKAGES = ("jax", "jaxlib", "numpy", "gymnasium", "mujoco")
 #: What exploring depends on besides: the planner's QP solver, PIQP, and its build.
 PLANNING_FIELDS = (*REPLAY_FIELDS, "piqp_build")
 PLANNING_PACKAGES = (*REPLAY_PACKAGES, "piqp")
+
+#: The paths of a source checkout whose changes :func:`source_info` reports: the code
+#: that makes datasets and results (``baselines/results/`` is what it makes, not code).
+SOURCE_PATHS = ("pps_explore", "baselines", "pyproject.toml", "requirements")
+_SOURCE_EXCLUDED = ":(exclude)baselines/results"
 
 MISSING = "not installed"
 """What :func:`package_versions` (and :func:`piqp_build`) say of a missing package."""
@@ -170,3 +177,54 @@ def _show(value: Any) -> str:
     if isinstance(value, list):
         return " ".join(map(str, value)) or "none"
     return repr(value)
+
+
+def _git(root: Path, *args: str) -> str | None:
+    """``git -C root args`` 's stdout, ``None`` where git is missing or fails."""
+    try:
+        done = subprocess.run(
+            ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=30
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout if done.returncode == 0 else None
+
+
+def source_info(root: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """The source checkout the running code comes from: its git commit and changes.
+
+    ``pps_version`` alone does not say which code made a dataset or a curve while the
+    package is developed (it stays ``0.1.0.dev0`` across commits); this does, for a
+    source checkout (an editable install, or a git worktree the code runs from).
+
+    Args:
+        root: The checkout; default the directory above the imported ``pps_explore``
+            package (which is where its code was read from).
+
+    Returns:
+        ``{"commit": sha, "modified": [paths]}``: the checked-out commit and the paths
+        under :data:`SOURCE_PATHS` that differ from it (``git status --porcelain``:
+        changed, staged, deleted or new, ``baselines/results/`` left out; ``[]`` when
+        the code is the commit's). ``{"commit": None, "modified": None}`` when the
+        package is not in a git checkout of its own (installed from a wheel: then
+        ``pps_version`` identifies it) or git is not installed.
+    """
+    top = Path(root) if root is not None else Path(__file__).resolve().parent.parent
+    unknown: dict[str, Any] = {"commit": None, "modified": None}
+    toplevel = _git(top, "rev-parse", "--show-toplevel")
+    if toplevel is None or Path(toplevel.strip()).resolve() != top.resolve():
+        return unknown  # not a checkout, or the package sits inside another repository
+    commit = _git(top, "rev-parse", "HEAD")
+    status = _git(
+        top,
+        "status",
+        "--porcelain",
+        "--untracked-files=all",
+        "--",
+        *SOURCE_PATHS,
+        _SOURCE_EXCLUDED,
+    )
+    if commit is None or status is None:
+        return unknown
+    modified = sorted({line[3:].split(" -> ")[-1] for line in status.splitlines() if line})
+    return {"commit": commit.strip(), "modified": modified}

@@ -1,7 +1,10 @@
 """The machine record that datasets and the grid's run.json carry."""
 
 import json
+import os
+import subprocess
 import sys
+from pathlib import Path
 
 from pps_explore import provenance
 
@@ -46,3 +49,56 @@ def test_machine_info_is_json_and_records_xla_flags(monkeypatch):
     assert "not installed" not in info["packages"].values()
     monkeypatch.delenv("XLA_FLAGS")
     assert provenance.machine_info()["xla_flags"] == ""
+
+
+def _git(repo, *args):
+    env = {
+        "GIT_AUTHOR_NAME": "t",
+        "GIT_AUTHOR_EMAIL": "t@t.invalid",
+        "GIT_COMMITTER_NAME": "t",
+        "GIT_COMMITTER_EMAIL": "t@t.invalid",
+        "PATH": os.environ["PATH"],
+        "HOME": str(repo),
+    }
+    return subprocess.run(
+        ["git", "-C", str(repo), *args], check=True, capture_output=True, text=True, env=env
+    ).stdout.strip()
+
+
+def test_source_info_names_the_commit_and_what_differs_from_it(tmp_path, monkeypatch):
+    repo = tmp_path / "checkout"
+    for path in ("pps_explore/a.py", "baselines/b.py", "baselines/results/r.csv", "notes.txt"):
+        (repo / path).parent.mkdir(parents=True, exist_ok=True)
+        (repo / path).write_text("x = 1\n")
+    _git(repo, "init", "-q")
+    _git(repo, "add", ".")
+    _git(repo, "commit", "-q", "-m", "one")
+    head = _git(repo, "rev-parse", "HEAD")
+    assert provenance.source_info(repo) == {"commit": head, "modified": []}
+
+    (repo / "baselines/results/r.csv").write_text("a result, not code\n")
+    (repo / "notes.txt").write_text("not under SOURCE_PATHS\n")
+    assert provenance.source_info(repo)["modified"] == []
+    (repo / "pps_explore/a.py").write_text("x = 2\n")  # changed, not staged
+    (repo / "baselines/new.py").write_text("")  # new, not tracked
+    _git(repo, "mv", "baselines/b.py", "baselines/c.py")  # staged rename
+    assert provenance.source_info(repo) == {
+        "commit": head,
+        "modified": ["baselines/c.py", "baselines/new.py", "pps_explore/a.py"],
+    }
+
+    unknown = {"commit": None, "modified": None}
+    assert provenance.source_info(tmp_path / "not-a-checkout") == unknown
+    assert provenance.source_info(repo / "pps_explore") == unknown  # inside another repo
+    monkeypatch.setenv("PATH", str(tmp_path / "no-git-here"))
+    assert provenance.source_info(repo) == unknown
+
+
+def test_source_info_of_the_running_code_is_this_checkout():
+    info = provenance.source_info()
+    root = Path(provenance.__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        assert info == {"commit": None, "modified": None}  # installed, not a checkout
+        return
+    assert info["commit"] == _git(root, "rev-parse", "HEAD") and len(info["commit"]) == 40
+    assert isinstance(info["modified"], list)

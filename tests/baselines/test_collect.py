@@ -12,7 +12,7 @@ import pytest
 from baselines import collect as collect_module
 from baselines.collect import EpisodeRecorder, collect, default_curve_path
 from baselines.curves import read_curve, sidecar_path
-from pps_explore.provenance import machine_info
+from pps_explore.provenance import machine_info, source_info
 from tests.helpers import REPO, run_module
 
 WALK_ID = "test_collect/Walk-v0"
@@ -137,6 +137,7 @@ def test_smoke_dataset_loads_with_every_step(runs, algo) -> None:
     else:
         assert hp["action_noise"] is None and hp["ent_coef"] == "auto"
     assert meta["sb3_version"] and meta["pps_version"]
+    assert meta["pps_source"] == source_info()
     assert meta["coverage"] == result.coverage and 0 < result.coverage <= 100
     # the last episode was cut by the end of training
     assert episodes[-1].truncations[-1] and not episodes[-1].terminations[-1]

@@ -21,6 +21,7 @@ from baselines.offline import (
     train_offline,
 )
 from pps_explore import PlannerExplorer, make_env, to_d4rl_dict
+from pps_explore.provenance import source_info
 from tests.helpers import REPO, run_module, write_pendulum_dataset
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -107,6 +108,7 @@ def test_smoke_run_writes_curve_and_sidecar(tiny_runs, learner) -> None:
     for key in ("reward_mean", "reward_std", "wall_time_s", "updates_per_s"):
         assert np.isfinite(info[key]) and info[key] != 0
     assert info["learner_hyperparameters"]["library"].split()[0] in ("d3rlpy", "stable-baselines3")
+    assert info["pps_source"] == source_info()  # the code that trained it
 
 
 def test_on_eval_hears_every_point_as_it_is_made(di_root, tmp_path, monkeypatch) -> None:

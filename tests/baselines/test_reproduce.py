@@ -31,6 +31,7 @@ from baselines.reproduce import (
     run_cells,
     schedule_seconds,
 )
+from pps_explore.provenance import source_info
 from tests.helpers import REPO, popen, run_module
 
 SMOKE = PRESETS["smoke"]
@@ -109,6 +110,7 @@ def _check_outputs(out: Path) -> None:
         run["machine"]
     )
     assert set(run["stages"]) == {"collect", "offline"}
+    assert run["source"] == source_info()  # the code that ran: its commit and changes
     assert run["started"] <= run["ended"]
 
     for collector in ("ddpg", "sac"):
@@ -150,6 +152,7 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     ]
     assert run["earlier_runs"][0]["workers"] == 2 and run["earlier_runs"][0]["wall_s"] > 0
     assert run["earlier_runs"][0]["speed"] == 1.0 and run["earlier_runs"][0]["speed_given"]
+    assert run["earlier_runs"][0]["source"] == source_info()  # which code each run was
     assert run["machine"]["speed"] is None  # no cell ran: nothing was measured
 
     curve = out / "curves/DoubleIntegrator/sac-s0--d3rlpy-sac.csv"

@@ -13,7 +13,7 @@ from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
 from pps_explore.explorer import PlannerExplorer
 from pps_explore.metrics import coverage
 from pps_explore.planning.config import PlannerConfig, default_config
-from pps_explore.provenance import machine_info
+from pps_explore.provenance import machine_info, source_info
 from tests.helpers import run_python
 
 ENV_ID = "pps_explore/MountainCar-cont-v0"
@@ -83,6 +83,7 @@ def test_dataset_metadata(collected, root) -> None:
     assert meta["tree_nodes"] == explorer.tree_size
     assert json.loads(meta["env_spec"])["id"] == ENV_ID
     assert meta["machine"] == machine_info()  # the CPU and numerical stack it was made on
+    assert meta["pps_source"] == source_info()  # and the code: commit, changes
 
 
 def test_stored_transitions_replay(collected, root) -> None:
