@@ -1,9 +1,10 @@
-"""Where a dataset was made: the CPU, its vector instruction sets, the numerical stack.
+"""Where a dataset was made, and by which code.
 
 The Acrobot's PPS datasets depend on the kind of CPU that made them (JAX compiles the
 dynamics for the CPU it runs on, PIQP loads its AVX2 or AVX-512 build; see
 docs/getting-started.md), so every dataset records the machine next to its config:
 ``dataset.storage.metadata["machine"]``. The grid's ``run.json`` records the same.
+Next to it, ``pps_source`` (:func:`source_info`) names the git commit of the code.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ __all__ = [
     "PLANNING_PACKAGES",
     "REPLAY_FIELDS",
     "REPLAY_PACKAGES",
+    "SOURCE_PATHS",
     "cpu_info",
     "machine_differences",
     "machine_info",
