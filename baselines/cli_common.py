@@ -10,7 +10,13 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from pps_explore.cli import OneLineParser, non_negative_float, parse_count, positive_float
+from pps_explore.cli import (
+    OneLineParser,
+    non_negative_float,
+    non_negative_int,
+    parse_count,
+    positive_float,
+)
 
 __all__ = [
     "OneLineParser",
@@ -32,17 +38,6 @@ def positive_int(text: str) -> int:
     them): ``1e5`` is a number of steps, not of workers or repeats.
     """
     return parse_count(text, what="", examples="")
-
-
-def non_negative_int(text: str) -> int:
-    """An integer >= 0, e.g. a seed (``argparse`` type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
 
 
 def add_eval_arguments(

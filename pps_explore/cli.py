@@ -105,7 +105,8 @@ def non_negative_float(text: str) -> float:
     return value
 
 
-def _seed(text: str) -> int:
+def non_negative_int(text: str) -> int:
+    """An integer >= 0, e.g. a seed (``argparse`` type)."""
     try:
         value = int(text)
     except ValueError:
@@ -135,7 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
         "adapter (MuJoCo: InvertedPendulum-v5, Reacher-v5)",
     )
     parser.add_argument("--steps", required=True, type=parse_count, help="transitions, e.g. 1e5")
-    parser.add_argument("--seed", type=_seed, default=0, help="seed of the run (default 0)")
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, help="seed of the run (default 0)"
+    )
     parser.add_argument(
         "--dataset-id", help="Minari dataset id (default pps/<env>/aqr-rrt-v0)", default=None
     )
