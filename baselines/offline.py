@@ -47,7 +47,6 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -68,7 +67,7 @@ from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 from pps_explore.checks import check_positive_int, check_seed
 from pps_explore.data.writer import load_local_dataset
-from pps_explore.provenance import source_info
+from pps_explore.provenance import package_versions, source_info
 
 __all__ = [
     "BATCH_SIZE",
@@ -210,10 +209,8 @@ def _unit_bounds(space: gym.spaces.Box) -> bool:
 
 
 def _version(package: str) -> str:
-    try:
-        return version(package)
-    except PackageNotFoundError:  # pragma: no cover - depends on the environment
-        return "not installed"
+    """The installed version of ``package``, ``"not installed"`` if missing."""
+    return package_versions((package,))[package]
 
 
 # --------------------------------------------------------------------------- learners
@@ -805,9 +802,8 @@ def _train(
             "train_time_s": train_s,
             "eval_time_s": eval_s,
             "updates_per_s": updates_per_s,
-            "versions": {
-                p: _version(p)
-                for p in (
+            "versions": package_versions(
+                (
                     "pps-explore",
                     "d3rlpy",
                     "stable-baselines3",
@@ -816,7 +812,7 @@ def _train(
                     "minari",
                     "numpy",
                 )
-            },
+            ),
             "pps_source": source_info(),
             "python": platform.python_version(),
             "machine": platform.machine(),
