@@ -110,9 +110,10 @@ class Checkpoint:
                 f"the checkpoint is of env {self.header['env_id']!r}, not {env_id!r}; "
                 "resume with the env it was made with"
             )
-        if self.header["config"] != config_json:
-            saved, now = json.loads(self.header["config"]), json.loads(config_json)
-            diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
+        saved, now = json.loads(self.header["config"]), json.loads(config_json)
+        # compared as values, not text: 1 and 1.0 are one weight
+        diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
+        if diff:
             shown = ", ".join(f"{k}={saved.get(k)!r} (now {now.get(k)!r})" for k in diff)
             raise ValueError(
                 f"the checkpoint was made with another planner config: {shown}; resume "

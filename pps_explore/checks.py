@@ -2,9 +2,24 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
+
+
+def is_integer(value: Any) -> bool:
+    """Whether ``value`` is an integer (Python's or NumPy's), and not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a finite real number (int, float or NumPy's), not a bool."""
+    return (
+        isinstance(value, int | float | np.integer | np.floating)
+        and not isinstance(value, bool | np.bool_)
+        and math.isfinite(value)
+    )
 
 
 def check_positive_int(name: str, value: Any) -> int:
@@ -14,7 +29,7 @@ def check_positive_int(name: str, value: Any) -> int:
         name: The argument's name, for the message (``n_steps must be ...``).
         value: What was passed.
     """
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+    if not is_integer(value) or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 
@@ -29,6 +44,6 @@ def check_seed(value: Any, name: str = "seed") -> int:
         value: What was passed.
         name: The argument's name, for the message (``seed must be ...``).
     """
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+    if not is_integer(value) or value < 0:
         raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
     return int(value)

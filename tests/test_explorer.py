@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import gymnasium as gym
@@ -131,9 +132,57 @@ def test_config_json_round_trip_and_validation() -> None:
         {"seed": True},  # a bool is not a seed (as collect and train_offline say)
         {"seed": 2.0},
         {"q_terminal_factor": float("nan")},
+        {"q_terminal_factor": True},
+        {"qp_max_iter": True},  # bools are ints to Python, not to a user
+        {"aqr_num_horizons": True},
+        {"aqr_t_max": True},
+        {"add_intermediate_nodes": 1},
+        {"add_intermediate_nodes": "yes"},
     ):
         with pytest.raises(ValueError):
             PlannerConfig(**bad)
+    # each a one-line ValueError, not a TypeError from inside a check
+    for bad, message in (
+        ({"aqr_t_max": "2"}, "aqr_t_max must be a finite number > 0 or None, got '2'"),
+        ({"q_diag": (1.0, "a")}, r"q_diag must be a non-empty tuple .*, got \(1.0, 'a'\)"),
+        ({"q_diag": [[1.0], [2.0, 3.0]]}, "q_diag must be a non-empty tuple"),
+        ({"r_diag": "ab"}, "r_diag must be a non-empty tuple"),
+        ({"r_diag": np.eye(2)}, r"r_diag .*, got an array of shape \(2, 2\)$"),
+        ({"q_diag": ()}, "q_diag must be a non-empty tuple"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            PlannerConfig(**bad)
+    # a sweep over NumPy values: stored as plain Python, so JSON and hashing work
+    swept = PlannerConfig(
+        horizon=np.arange(30)[20],
+        q_diag=np.array([1.0, 2.0]),
+        r_diag=[0.5],
+        aqr_r=np.float32(2.0),
+        aqr_t_max=np.float64(1.5),
+        qp_max_iter=np.int32(50),
+        sampler="reward-adaptive",
+        sampler_bias=np.linspace(0, 1, 5)[1],
+        sampler_archive=np.int64(64),
+        add_intermediate_nodes=np.bool_(True),
+    )
+    assert swept == PlannerConfig(
+        horizon=20,
+        q_diag=(1.0, 2.0),
+        r_diag=(0.5,),
+        aqr_r=2.0,
+        aqr_t_max=1.5,
+        qp_max_iter=50,
+        sampler="reward-adaptive",
+        sampler_bias=0.25,
+        sampler_archive=64,
+        add_intermediate_nodes=True,
+    )
+    assert hash(swept) == hash(PlannerConfig.from_json(swept.to_json()))
+    plain = (int, float, bool, str, tuple, type(None))
+    for f in dataclasses.fields(swept):
+        value = getattr(swept, f.name)
+        assert type(value) in plain, (f.name, type(value))
+        assert all(type(v) is float for v in value) if isinstance(value, tuple) else True
     numpy_seed = PlannerConfig(seed=np.arange(10)[3])  # a loop over np.arange's seeds
     assert type(numpy_seed.seed) is int and numpy_seed == PlannerConfig(seed=3)
     assert json.loads(numpy_seed.to_json())["seed"] == 3

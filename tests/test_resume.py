@@ -162,6 +162,30 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path) -> None:
         load_checkpoint(tmp_path / "missing.npz")
 
 
+def test_checkpoint_config_compared_as_values(tmp_path) -> None:
+    """A checkpoint whose config says ``"aqr_r": 1`` resumes a run that says ``1.0``.
+
+    Before configs stored their numbers as floats, ``PlannerConfig(aqr_r=1)`` wrote 1;
+    the same run's config now writes 1.0, the same weight.
+    """
+    from pps_explore import PlannerConfig
+
+    explorer = PlannerExplorer(make_env("DoubleIntegrator"))
+    exts = list(explorer.explore(20))
+    arrays, info = explorer.planner.snapshot()
+    now = PlannerConfig(aqr_r=1)
+    saved = {**now.to_dict(), "aqr_r": 1}
+    header = {"env_id": "x", "steps_done": 20, "config": json.dumps(saved, sort_keys=True)}
+    path = save_checkpoint(
+        tmp_path / "c.npz", header=header, tree=arrays, planner=info, extensions=exts
+    )
+    loaded = load_checkpoint(path)
+    assert loaded.header["config"] != now.to_json()  # the texts differ: 1 and 1.0
+    loaded.check_matches(env_id="x", config_json=now.to_json(), n_steps=20)
+    with pytest.raises(ValueError, match=r"aqr_r=1 \(now 2.0\)"):
+        loaded.check_matches(env_id="x", config_json=PlannerConfig(aqr_r=2).to_json(), n_steps=20)
+
+
 # -- the CLI, as a user runs it ------------------------------------------------------
 
 

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from dataclasses import dataclass
 from typing import Any
 
-from pps_explore.checks import check_seed
+import numpy as np
+
+from pps_explore.checks import check_seed, is_integer, is_real
 
 SAMPLERS = ("uniform", "reward-adaptive")
 """Target samplers :class:`PlannerConfig` accepts."""
@@ -75,33 +76,43 @@ class PlannerConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        """Validate every field, with one-line messages that say what would be right."""
-        if not isinstance(self.horizon, int) or isinstance(self.horizon, bool):
+        """Validate every field, with one-line messages that say what would be right.
+
+        NumPy scalars (a sweep over ``np.arange`` or ``np.linspace``) and sequences or
+        arrays for the diagonals are accepted and stored as plain ``int``, ``float``,
+        ``bool`` and ``tuple`` of ``float``: they go into JSON (dataset metadata,
+        checkpoints), and the config stays hashable.
+        """
+        if not is_integer(self.horizon):
             raise ValueError(f"horizon must be an integer, got {self.horizon!r}")
         if not 1 <= self.horizon <= 1000:
             raise ValueError(f"horizon must be in [1, 1000] steps, got {self.horizon}")
+        self._store("horizon", int(self.horizon))
         if self.state_constraints not in ("hard", "soft"):
             raise ValueError(
                 f"state_constraints must be 'hard' or 'soft', got {self.state_constraints!r}"
             )
         for name in ("q_terminal_factor", "aqr_r", "qp_eps", "slack_weight"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            if not (is_real(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if self.aqr_t_max is not None and not (
-            math.isfinite(self.aqr_t_max) and self.aqr_t_max > 0
-        ):
-            raise ValueError(f"aqr_t_max must be a finite number > 0 or None, got {self.aqr_t_max}")
+            self._store(name, float(value))
+        if self.aqr_t_max is not None:
+            if not (is_real(self.aqr_t_max) and self.aqr_t_max > 0):
+                raise ValueError(
+                    f"aqr_t_max must be a finite number > 0 or None, got {self.aqr_t_max!r}"
+                )
+            self._store("aqr_t_max", float(self.aqr_t_max))
         for name in ("aqr_num_horizons", "qp_max_iter"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
+            if not is_integer(value) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+            self._store(name, int(value))
         for name in ("q_diag", "r_diag"):
             value = getattr(self, name)
             if value is None and name == "q_diag":
                 continue
-            if not value or not all(math.isfinite(v) and v >= 0 for v in value):
-                raise ValueError(f"{name} must be a non-empty tuple of finite numbers >= 0")
+            self._store(name, _diagonal(name, value))
         if not all(v > 0 for v in self.r_diag):
             raise ValueError(
                 f"r_diag must be > 0 (the QP needs R positive definite), got {self.r_diag}"
@@ -109,25 +120,32 @@ class PlannerConfig:
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; known: {', '.join(SAMPLERS)}")
         bias = self.sampler_bias
-        if not (isinstance(bias, int | float) and not isinstance(bias, bool) and 0 <= bias <= 1):
+        if not (is_real(bias) and 0 <= bias <= 1):
             raise ValueError(f"sampler_bias must be a probability in [0, 1], got {bias!r}")
+        self._store("sampler_bias", float(bias))
         noise = self.sampler_noise
-        if not (
-            isinstance(noise, int | float)
-            and not isinstance(noise, bool)
-            and math.isfinite(noise)
-            and 0 < noise <= 1
-        ):
+        if not (is_real(noise) and 0 < noise <= 1):
             raise ValueError(
                 f"sampler_noise must be a fraction of the state range in (0, 1], got {noise!r}"
             )
+        self._store("sampler_noise", float(noise))
         size = self.sampler_archive
-        if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= 100_000:
+        if not is_integer(size) or not 1 <= size <= 100_000:
             raise ValueError(
                 f"sampler_archive must be an integer in [1, 100000] states, got {size!r}"
             )
+        self._store("sampler_archive", int(size))
+        if not isinstance(self.add_intermediate_nodes, bool | np.bool_):
+            raise ValueError(
+                f"add_intermediate_nodes must be True or False, got {self.add_intermediate_nodes!r}"
+            )
+        self._store("add_intermediate_nodes", bool(self.add_intermediate_nodes))
         # a NumPy seed is stored as an int: it goes to reset(seed=...) and into JSON
-        object.__setattr__(self, "seed", check_seed(self.seed))
+        self._store("seed", check_seed(self.seed))
+
+    def _store(self, name: str, value: Any) -> None:
+        """Set a field of this frozen instance to its validated, plain-Python value."""
+        object.__setattr__(self, name, value)
 
     def replace(self, **changes: Any) -> PlannerConfig:
         """A copy with some fields changed (validated); unknown names raise ``TypeError``."""
@@ -168,6 +186,19 @@ class PlannerConfig:
     def from_json(cls, text: str) -> PlannerConfig:
         """Inverse of :meth:`to_json`."""
         return cls.from_dict(json.loads(text))
+
+
+def _diagonal(name: str, value: Any) -> tuple[float, ...]:
+    """A weight diagonal (tuple, list or 1-D array of finite numbers >= 0) as floats."""
+    try:
+        flat = not isinstance(value, str | bytes) and np.ndim(value) == 1
+    except ValueError:  # a ragged nesting
+        flat = False
+    entries = list(value) if flat else []
+    if not entries or not all(is_real(v) and v >= 0 for v in entries):
+        shown = f"an array of shape {value.shape}" if isinstance(value, np.ndarray) else repr(value)
+        raise ValueError(f"{name} must be a non-empty tuple of finite numbers >= 0, got {shown}")
+    return tuple(float(v) for v in entries)
 
 
 # Tuned per paper env by the horizon sweep (baselines/results/horizon_sweep.md, 10^5 steps):
