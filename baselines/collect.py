@@ -92,7 +92,7 @@ from pps_explore import (
     resolve_env_id,
     write_dataset,
 )
-from pps_explore.checks import check_positive_int, check_seed
+from pps_explore.checks import check_positive_int, check_seed, is_real
 from pps_explore.envs.registration import gymnasium_counterpart_hint
 from pps_explore.provenance import machine_info, source_info
 
@@ -486,7 +486,7 @@ def _plan(
             "stochastic policy and takes none"
         )
     sigma = DDPG_NOISE_SIGMA if noise_sigma is None else noise_sigma
-    if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not 0 <= sigma < math.inf:
+    if not (is_real(sigma) and sigma >= 0):
         raise ValueError(f"noise_sigma must be a finite number >= 0, got {noise_sigma!r}")
     extra = dict(algo_kwargs or {})
     reserved = sorted(RESERVED_KWARGS.intersection(extra))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import time
@@ -23,7 +22,7 @@ from pps_explore.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
-from pps_explore.checks import check_positive_int
+from pps_explore.checks import check_positive_int, is_real
 from pps_explore.data.writer import (
     Episode,
     check_new_dataset_id,
@@ -277,10 +276,7 @@ class PlannerExplorer:
 
         check_positive_int("n_steps", n_steps)
         if checkpoint_every is not None and not (
-            isinstance(checkpoint_every, int | float | np.integer | np.floating)
-            and not isinstance(checkpoint_every, bool)
-            and math.isfinite(checkpoint_every)
-            and checkpoint_every > 0
+            is_real(checkpoint_every) and checkpoint_every > 0
         ):
             raise ValueError(
                 "checkpoint_every must be a positive number of seconds (or None), "

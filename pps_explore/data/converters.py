@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pps_explore.checks import is_integer
+
 if TYPE_CHECKING:
     import torch
 
@@ -48,7 +50,7 @@ def _episodes(dataset: Any) -> list[Any]:
 def _buffer_size(buffer_size: int | None, n: int) -> int:
     """``buffer_size`` (default ``n``), checked to hold the dataset's ``n`` transitions."""
     size = n if buffer_size is None else buffer_size
-    if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < n:
+    if not is_integer(size) or size < n:
         raise ValueError(
             f"buffer_size must be an integer >= the dataset's {n} transitions, got {size!r}"
         )

@@ -8,6 +8,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from pps_explore.checks import is_integer, is_real
+
 if TYPE_CHECKING:
     from pps_explore.planning.config import PlannerConfig
 
@@ -134,11 +136,11 @@ class RewardAdaptiveSampler:
     ) -> None:
         """Create it for a bounded ``state_space`` (see the class docstring)."""
         self.low, self.high = _bounds(state_space, "reward-adaptive")
-        if not 0.0 <= bias <= 1.0:
+        if not (is_real(bias) and 0.0 <= bias <= 1.0):
             raise ValueError(f"bias must be a probability in [0, 1], got {bias!r}")
-        if not (np.isfinite(noise) and noise > 0):
+        if not (is_real(noise) and noise > 0):
             raise ValueError(f"noise must be a finite fraction of the range > 0, got {noise!r}")
-        if isinstance(archive, bool) or not isinstance(archive, int | np.integer) or archive < 1:
+        if not is_integer(archive) or archive < 1:
             raise ValueError(f"archive must be an integer >= 1 states, got {archive!r}")
         n = self.low.shape[0]
         self.wrapped = (

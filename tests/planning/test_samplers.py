@@ -197,6 +197,26 @@ def test_config_validation(changes: dict, message: str) -> None:
         PlannerConfig(**changes)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"bias": "0.5"}, r"bias must be a probability in \[0, 1\], got '0.5'"),
+        ({"bias": True}, "bias must be a probability"),
+        ({"noise": "0.1"}, "noise must be a finite fraction of the range > 0, got '0.1'"),
+        ({"archive": True}, "archive must be an integer >= 1 states, got True"),
+        ({"archive": 2.0}, "archive must be an integer >= 1 states, got 2.0"),
+    ],
+)
+def test_reward_adaptive_sampler_refuses_bad_arguments(kwargs: dict, message: str) -> None:
+    """One-line ``ValueError``s, not a ``TypeError`` from comparing a string."""
+    with pytest.raises(ValueError, match=message):
+        RewardAdaptiveSampler(BOX, **kwargs)
+    ok = RewardAdaptiveSampler(
+        BOX, bias=np.float32(0.25), noise=np.float64(0.1), archive=np.int64(8)
+    )
+    assert (ok.bias, ok.noise, ok.archive_size) == (0.25, 0.1, 8)
+
+
 def test_config_json_of_a_uniform_run_is_unchanged() -> None:
     config = default_config(DI)
     assert not any(k.startswith("sampler_") for k in json.loads(config.to_json()))
