@@ -65,7 +65,7 @@ from baselines.curves import CurvePoint, evaluate, write_curve, write_sidecar
 from baselines.legacy_gym import import_quietly
 from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
-from pps_explore.checks import check_positive_int, check_seed
+from pps_explore.checks import check_positive_int, check_seed, is_integer
 from pps_explore.data.writer import load_local_dataset
 from pps_explore.provenance import package_versions, source_info
 
@@ -543,10 +543,10 @@ def make_learner(
     if learner not in LEARNERS:
         raise ValueError(f"unknown learner {learner!r}; choose from {', '.join(LEARNERS)}")
     hidden = tuple(hidden)
-    if not hidden or not all(isinstance(h, int | np.integer) and h > 0 for h in hidden):
+    if not hidden or not all(is_integer(h) and h > 0 for h in hidden):
         raise ValueError(f"hidden must be positive layer sizes, got {hidden!r}")
-    if not isinstance(batch_size, int | np.integer) or batch_size < 1:
-        raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+    hidden = tuple(int(h) for h in hidden)
+    batch_size = check_positive_int("batch_size", batch_size)
     _check_dataset(dataset)
     data = to_d4rl_dict(dataset)
     if normalization is None:

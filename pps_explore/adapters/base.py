@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pps_explore.checks import is_real
 from pps_explore.planning.linear import affine_continuize
 
 
@@ -67,7 +68,7 @@ class DiscreteTimeAdapter:
                 f"state_space needs finite bounds with high > low, got low={low}, high={high}"
             )
         self.state_space = gym.spaces.Box(low, high, dtype=np.float64)
-        if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
+        if not (is_real(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.dt = float(dt)
         n = low.shape[0]

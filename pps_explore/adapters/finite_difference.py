@@ -7,6 +7,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pps_explore.adapters.base import DiscreteTimeAdapter
+from pps_explore.checks import is_real
 
 
 class FiniteDifferenceAdapter(DiscreteTimeAdapter):
@@ -67,9 +68,9 @@ class FiniteDifferenceAdapter(DiscreteTimeAdapter):
             )
         if wrap_periods is None:
             wrap_periods = getattr(base, "wrap_periods", None)
-        super().__init__(env, state_space, float(dt), wrap_periods)
-        if not (np.isfinite(eps) and 0 < eps < 1e-2):
-            raise ValueError(f"eps must be in (0, 0.01) (relative), got {eps}")
+        super().__init__(env, state_space, dt, wrap_periods)  # checked there
+        if not (is_real(eps) and 0 < eps < 1e-2):
+            raise ValueError(f"eps must be in (0, 0.01) (relative), got {eps!r}")
         self.eps = float(eps)
         box = self.action_space
         self._u_low = np.asarray(box.low, dtype=np.float64).reshape(-1)

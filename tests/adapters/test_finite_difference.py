@@ -145,3 +145,10 @@ def test_missing_bounds_or_dt_are_named() -> None:
         FiniteDifferenceAdapter(
             env, state_space=gym.spaces.Box(-np.inf, np.inf, (2,), dtype=np.float64)
         )
+    for bad in (0.0, float("nan"), True, "0.05"):  # one-line ValueErrors, not TypeErrors
+        with pytest.raises(ValueError, match="dt must be a positive number of seconds"):
+            FiniteDifferenceAdapter(_StateOnly(), dt=bad)
+    assert FiniteDifferenceAdapter(_StateOnly(), dt=np.float32(0.05)).dt == np.float32(0.05)
+    for bad in (0.0, 0.5, float("nan"), "1e-6"):
+        with pytest.raises(ValueError, match=r"eps must be in \(0, 0.01\)"):
+            FiniteDifferenceAdapter(_StateOnly(), eps=bad)

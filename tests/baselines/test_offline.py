@@ -157,6 +157,20 @@ def test_counter_sits_on_sb3s_env_path_and_a_stepped_env_fails_the_run(
         )
 
 
+def test_make_learner_refuses_bad_sizes_and_takes_numpy_ones(di) -> None:
+    for kwargs, message in (
+        ({"hidden": ()}, "hidden must be positive layer sizes"),
+        ({"hidden": (8, True)}, r"hidden must be positive layer sizes, got \(8, True\)"),
+        ({"hidden": (8, 2.0)}, "hidden must be positive layer sizes"),
+        ({"batch_size": True}, "batch_size must be a positive integer, got True"),
+        ({"batch_size": 0}, "batch_size must be a positive integer, got 0"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            make_learner("sb3-sac", di, seed=0, **({"hidden": (8, 8)} | kwargs))
+    learner = make_learner("sb3-sac", di, seed=0, hidden=np.array([8, 8]), batch_size=np.int64(4))
+    assert type(learner.batch_size) is int and learner.batch_size == 4
+
+
 # --------------------------------------------------------------------------- rewards
 
 
