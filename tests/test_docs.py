@@ -25,6 +25,9 @@
   root, and so is ``pps-explore validate ID`` of a dataset they made.
 - Relative links, and their ``#anchors``, point at files and headings that exist.
 - docs/api.md equals what ``python -m tests.gen_api`` generates now.
+- Every results table a page quotes (:data:`QUOTED_TABLES`) equals, cell for cell, the
+  committed ``baselines/results/<dir>/coverage.md`` or ``returns.md`` it comes from
+  (bold aside), and where a table bolds, the bold cells of a row are its best medians.
 """
 
 from __future__ import annotations
@@ -549,6 +552,170 @@ def test_relative_links_and_anchors_resolve() -> None:
                 elif anchor and dest.suffix == ".md" and anchor not in headings_slugs(dest):
                     broken.append(f"{where} (no such heading)")
     assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+# ------------------------------------------------------------ quoted results tables
+
+
+@dataclass(frozen=True)
+class Quoted:
+    """A results table a page copies: ``results/<results>/<table>`` under ``heading``.
+
+    ``index``: which table of the section (0 the first); ``renames``: the page's column
+    titles that differ from the table's (``{page title: table title}``). The page may
+    leave columns out, never rows.
+    """
+
+    page: str
+    heading: str
+    index: int
+    results: str
+    table: str
+    renames: tuple[tuple[str, str], ...] = ()
+
+
+QUOTED_TABLES = (
+    Quoted("docs/reproduction.md", "### Q1: coverage", 0, "quick", "coverage.md"),
+    Quoted("docs/reproduction.md", "### Q2: returns", 0, "quick", "returns.md"),
+    Quoted("docs/reproduction.md", "## Paper preset", 0, "paper", "coverage.md"),
+    Quoted("docs/reproduction.md", "### Q2 at seeds", 0, "paper", "returns.md"),
+    Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
+    Quoted(
+        "docs/environments.md",
+        "### MuJoCo results",
+        1,
+        "mujoco",
+        "returns.md",
+        (("SAC (online)", "SAC"), ("SAC(D_PPS)", "PPS")),
+    ),
+    Quoted(
+        "docs/planner.md",
+        "### Measured against uniform sampling",
+        0,
+        "sampler",
+        "coverage.md",
+        (("PPS (uniform)", "PPS"), ("PPS-RA (reward-adaptive)", "PPS-RA")),
+    ),
+    Quoted(
+        "docs/planner.md",
+        "### Measured against uniform sampling",
+        1,
+        "sampler",
+        "returns.md",
+        (("PPS (uniform)", "PPS"), ("PPS-RA (reward-adaptive)", "PPS-RA")),
+    ),
+)
+
+_ROW_KEY = {"env", "environment"}
+"""Titles of the first column: the row's env, the key rows are matched by."""
+
+
+def markdown_tables(lines: list[str]) -> list[list[list[str]]]:
+    """The tables of ``lines``: each a list of rows of stripped cells, rule rows dropped."""
+    tables: list[list[list[str]]] = []
+    current: list[list[str]] = []
+    for line in [*lines, ""]:
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if not all(re.fullmatch(r":?-+:?", c) for c in cells):
+                current.append(cells)
+        elif current:
+            tables.append(current)
+            current = []
+    return tables
+
+
+def section_lines(path: Path, heading: str) -> list[str]:
+    """The lines of the section under the first heading that starts with ``heading``.
+
+    The section ends at the next heading of its level or above; ``[]`` if there is none.
+    """
+    level = len(heading) - len(heading.lstrip("#"))
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith(heading):
+            for j in range(i + 1, len(lines)):
+                m = re.match(r"^(#+) ", lines[j])
+                if m and len(m.group(1)) <= level:
+                    return lines[i + 1 : j]
+            return lines[i + 1 :]
+    return []
+
+
+def _leading_number(cell: str) -> float | None:
+    m = re.match(r"^\**(-?\d+(?:\.\d+)?)", cell)
+    return float(m.group(1)) if m else None
+
+
+def bold_errors(table: list[list[str]]) -> list[str]:
+    """Rows whose bold cells are not their best medians (``[]`` if nothing is bold).
+
+    The medians compared are this reproduction's columns: not the paper's, not ``seeds``.
+    """
+    if not any("**" in c for row in table[1:] for c in row[1:]):
+        return []
+    ours = [i for i, t in enumerate(table[0]) if i and "(paper)" not in t and t != "seeds"]
+    errors = []
+    for row in table[1:]:
+        values = {i: _leading_number(row[i]) for i in ours}
+        best = max((v for v in values.values() if v is not None), default=None)
+        bold = {i for i in ours if row[i].startswith("**")}
+        want = {i for i, v in values.items() if v is not None and v == best}
+        if bold != want:
+            names = table[0]
+            errors.append(
+                f"{row[0]}: bold {[names[i] for i in sorted(bold)]}, "
+                f"best {[names[i] for i in sorted(want)]}"
+            )
+    return errors
+
+
+@pytest.mark.parametrize(
+    "quoted", QUOTED_TABLES, ids=lambda q: f"{q.page}:{q.results}/{q.table}:{q.index}"
+)
+def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
+    """A number copied onto a page by hand is the number the results table holds."""
+    tables = markdown_tables(section_lines(ROOT / quoted.page, quoted.heading))
+    assert len(tables) > quoted.index, (
+        f"{quoted.page}: no table {quoted.index} under {quoted.heading!r}"
+    )
+    page = tables[quoted.index]
+    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
+    (committed,) = markdown_tables(source.read_text(encoding="utf-8").splitlines())
+    assert page[0][0].lower() in _ROW_KEY and committed[0][0].lower() in _ROW_KEY
+    renames = dict(quoted.renames)
+    titles = [renames.get(t, t) for t in page[0]]
+    missing = [t for t in titles[1:] if t not in committed[0]]
+    assert not missing, f"{quoted.page}: columns {missing} are not in {rel(source)}"
+    rows = {row[0]: dict(zip(committed[0], row, strict=True)) for row in committed[1:]}
+    assert [r[0] for r in page[1:]] == list(rows), f"{quoted.page}: rows differ from {rel(source)}"
+    differ = [
+        f"{row[0]} / {title}: page {cell!r}, {quoted.table} {rows[row[0]][title]!r}"
+        for row in page[1:]
+        for title, cell in zip(titles[1:], row[1:], strict=True)
+        if cell.replace("**", "") != rows[row[0]][title]
+    ]
+    assert not differ, f"{quoted.page} quotes {rel(source)} wrongly:\n" + "\n".join(differ)
+    errors = bold_errors(page)
+    assert not errors, f"{quoted.page}: bold is not the row's best:\n" + "\n".join(errors)
+
+
+def test_markdown_tables_and_bold_check_catch_what_they_should() -> None:
+    lines = [
+        "text",
+        "| env | A | A (paper) | B |",
+        "|---|---|---|---|",
+        "| x | **2.0** (1) | 9.0 | 1.5 |",
+    ]
+    lines += ["", "| env | A |", "|---|---|", "| y | 3 |"]
+    first, second = markdown_tables(lines)
+    assert first == [["env", "A", "A (paper)", "B"], ["x", "**2.0** (1)", "9.0", "1.5"]]
+    assert second == [["env", "A"], ["y", "3"]]
+    assert bold_errors(first) == []  # the paper's 9.0 is not ours
+    wrong = [first[0], ["x", "**2.0** (1)", "9.0", "2.5"]]
+    assert bold_errors(wrong) == ["x: bold ['A'], best ['B']"]
+    tie = [first[0], ["x", "**-0.0**", "9.0", "-0.0"]]
+    assert bold_errors(tie) == ["x: bold ['A'], best ['A', 'B']"]
 
 
 # ------------------------------------------------------------------------ api page

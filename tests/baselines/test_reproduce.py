@@ -7,6 +7,7 @@ import dataclasses
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -274,6 +275,30 @@ def test_every_committed_results_dir_is_accepted_by_its_preset(record, tmp_path,
     (out / "preset.json").write_text(record.read_text())
     reproduce._check_out_dir(out, preset)  # exits 2 on a refusal
     assert (out / "preset.json").read_text() == record.read_text()  # the record is kept
+
+
+@pytest.mark.parametrize(
+    "record",
+    sorted((Path(reproduce.__file__).parent / "results").glob("*/preset.json")),
+    ids=lambda p: p.parent.name,
+)
+def test_committed_tables_are_what_the_runner_makes_of_their_cells(record, tmp_path):
+    """Each committed dir's tables and CSVs are rebuilt, byte for byte, from its cell files.
+
+    So no table was edited by hand or left behind by a cell that came later; the pages
+    that quote these tables are checked against them (tests/test_docs.py).
+    """
+    committed = record.parent
+    out = tmp_path / committed.name
+    shutil.copytree(committed, out, ignore=shutil.ignore_patterns(*OUTPUTS, "*.png"))
+    preset = reproduce.PRESETS[json.loads(record.read_text())["name"]]
+    paths = reproduce.write_outputs(out, preset)
+    differ = [
+        path.name
+        for path in paths.values()
+        if path.read_bytes() != (committed / path.name).read_bytes()
+    ]
+    assert not differ, f"{committed}: {differ} differ from what its cells give"
 
 
 def test_run_json_waits_for_the_invocation_that_holds_the_out_dir(tmp_path):
