@@ -629,9 +629,10 @@ def section_lines(path: Path, heading: str) -> list[str]:
     """The lines of the section under the first heading that starts with ``heading``.
 
     The section ends at the next heading of its level or above; ``[]`` if there is none.
+    Code fences are left out (:func:`prose_lines`), so a ``# comment`` in one is no heading.
     """
     level = len(heading) - len(heading.lstrip("#"))
-    lines = path.read_text(encoding="utf-8").splitlines()
+    lines = [line or "" for _, line in prose_lines(path)]
     for i, line in enumerate(lines):
         if line.startswith(heading):
             for j in range(i + 1, len(lines)):
@@ -698,6 +699,14 @@ def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
     assert not differ, f"{quoted.page} quotes {rel(source)} wrongly:\n" + "\n".join(differ)
     errors = bold_errors(page)
     assert not errors, f"{quoted.page}: bold is not the row's best:\n" + "\n".join(errors)
+
+
+def test_section_lines_end_at_a_heading_not_at_a_comment_in_code(tmp_path) -> None:
+    page = tmp_path / "page.md"
+    page.write_text("## A\n```bash\n# a comment\n```\n| env |\n### A.1\n| x |\n## B\n| y |\n")
+    assert markdown_tables(section_lines(page, "## A")) == [[["env"]], [["x"]]]
+    assert markdown_tables(section_lines(page, "### A.1")) == [[["x"]]]
+    assert section_lines(page, "## C") == []
 
 
 def test_markdown_tables_and_bold_check_catch_what_they_should() -> None:

@@ -37,6 +37,8 @@ from tests.helpers import REPO, popen, run_module
 
 SMOKE = PRESETS["smoke"]
 OUTPUTS = ("coverage.csv", "coverage.md", "returns.csv", "returns.md")
+COMMITTED_RECORDS = sorted((Path(reproduce.__file__).parent / "results").glob("*/preset.json"))
+"""The ``preset.json`` of every committed results dir under ``baselines/results/``."""
 
 
 def _run(out: Path, *extra: str, root: Path | None = None) -> subprocess.CompletedProcess:
@@ -256,11 +258,7 @@ def test_grid_axes_in_an_older_record_are_no_difference():
     assert reproduce._config_differences({**old, "offline_steps": 1}, config) == ["offline_steps"]
 
 
-@pytest.mark.parametrize(
-    "record",
-    sorted((Path(reproduce.__file__).parent / "results").glob("*/preset.json")),
-    ids=lambda p: p.parent.name,
-)
+@pytest.mark.parametrize("record", COMMITTED_RECORDS, ids=lambda p: p.parent.name)
 def test_every_committed_results_dir_is_accepted_by_its_preset(record, tmp_path, capsys):
     """The commands on docs/reproduction.md rerun in the committed dirs (not refused).
 
@@ -277,11 +275,7 @@ def test_every_committed_results_dir_is_accepted_by_its_preset(record, tmp_path,
     assert (out / "preset.json").read_text() == record.read_text()  # the record is kept
 
 
-@pytest.mark.parametrize(
-    "record",
-    sorted((Path(reproduce.__file__).parent / "results").glob("*/preset.json")),
-    ids=lambda p: p.parent.name,
-)
+@pytest.mark.parametrize("record", COMMITTED_RECORDS, ids=lambda p: p.parent.name)
 def test_committed_tables_are_what_the_runner_makes_of_their_cells(record, tmp_path):
     """Each committed dir's tables and CSVs are rebuilt, byte for byte, from its cell files.
 
