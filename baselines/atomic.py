@@ -9,10 +9,13 @@ machine must not leave a record that exists but is empty.
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_write_text"]
+__all__ = ["atomic_write_json", "atomic_write_text", "read_json"]
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True) -> Path:
@@ -44,3 +47,23 @@ def atomic_write_text(path: str | os.PathLike[str], text: str, *, durable: bool 
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def atomic_write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> Path:
+    """Write ``data`` as indented JSON with sorted keys, atomically and durably.
+
+    Values JSON cannot hold (paths, say) are written as their ``str``.
+
+    Returns:
+        ``path``.
+    """
+    text = json.dumps(dict(data), indent=2, sort_keys=True, default=str) + "\n"
+    return atomic_write_text(path, text)
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """The JSON in ``path``, or ``None`` where it is missing or not JSON."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None

@@ -25,6 +25,7 @@ __all__ = [
     "fail",
     "non_negative_float",
     "non_negative_int",
+    "one_line",
     "parse_count",
     "positive_float",
     "positive_int",
@@ -79,3 +80,13 @@ def emit(text: str, out: Path | None) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     print(f"wrote {out}")
+
+
+def one_line(exc: BaseException) -> str:
+    """``TypeName: first line of the message`` (a Ray task's error: its task's exception)."""
+    cause = getattr(exc, "cause", None)  # a RayTaskError carries the task's exception
+    if isinstance(cause, BaseException):
+        exc = cause
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.atomic import atomic_write_text
+from baselines.atomic import atomic_write_json, atomic_write_text
 
 CURVE_FIELDS = ("step", "mean_return", "std_return", "n_episodes", "returns")
 
@@ -129,6 +129,4 @@ def sidecar_path(curve_path: str | os.PathLike[str]) -> Path:
 
 def write_sidecar(curve_path: str | os.PathLike[str], info: Mapping[str, Any]) -> Path:
     """Write the provenance of a curve (JSON) atomically next to it."""
-    path = sidecar_path(curve_path)
-    atomic_write_text(path, json.dumps(dict(info), indent=2, sort_keys=True, default=str) + "\n")
-    return path
+    return atomic_write_json(sidecar_path(curve_path), info)

@@ -1,11 +1,13 @@
 """atomic_write_text: the old file or the whole new one, never a part or a leftover."""
 
+import json
 import os
+from pathlib import Path
 
 import pytest
 
 from baselines import atomic
-from baselines.atomic import atomic_write_text
+from baselines.atomic import atomic_write_json, atomic_write_text, read_json
 
 
 def test_writes_replaces_and_leaves_no_temporary_file(tmp_path):
@@ -40,3 +42,18 @@ def test_durable_writes_are_synced_before_the_rename(tmp_path, monkeypatch, dura
     )
     atomic_write_text(tmp_path / "x.txt", "x", durable=durable)
     assert order == (["fsync", "replace"] if durable else ["replace"])
+
+
+def test_json_is_written_sorted_and_indented_and_read_back(tmp_path):
+    path = tmp_path / "cells" / "cell.json"
+    assert atomic_write_json(path, {"seed": 3, "curve": Path("a/b.csv"), "env": "x"}) == path
+    text = path.read_text()
+    assert text == json.dumps({"curve": "a/b.csv", "env": "x", "seed": 3}, indent=2) + "\n"
+    assert read_json(path) == {"curve": "a/b.csv", "env": "x", "seed": 3}
+
+
+def test_read_json_is_none_for_a_missing_or_broken_file(tmp_path):
+    assert read_json(tmp_path / "missing.json") is None
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"seed": ')
+    assert read_json(broken) is None

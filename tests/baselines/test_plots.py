@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from baselines.grid.outputs import COVERAGE_FIELDS, RETURNS_FIELDS
 from baselines.plots import (
     coverage_figsize,
     few_seeds_label,
@@ -30,7 +31,6 @@ from baselines.plots import (
     summarise_curves,
     tree_figsize,
 )
-from baselines.reproduce import COVERAGE_FIELDS, RETURNS_FIELDS
 
 REPO = Path(__file__).resolve().parents[2]
 DPI = 40  # small images: fast to write and read back

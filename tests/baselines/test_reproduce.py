@@ -19,19 +19,38 @@ import minari
 import pytest
 
 from baselines import reproduce
-from baselines.cell_progress import ProgressWriter
+from baselines.cell_progress import ProgressWriter, minutes_text
 from baselines.collect import SB2_DDPG_KWARGS
-from baselines.reproduce import (
-    COVERAGE_FIELDS,
-    PRESETS,
-    RETURNS_FIELDS,
+from baselines.grid.cells import (
     Cell,
-    StageReport,
+    collect_cells,
+    collect_json_path,
+    dataset_id,
+    direct_curve_path,
+    error_path,
+    offline_cells,
+    offline_curve_path,
+    progress_path,
+)
+from baselines.grid.estimates import (
+    cell_seconds,
+    describe_progress,
     estimate,
-    main,
-    run_cells,
+    machine_speed,
     schedule_seconds,
 )
+from baselines.grid.outputs import (
+    COVERAGE_FIELDS,
+    RETURNS_FIELDS,
+    coverage_markdown,
+    returns_markdown,
+    write_outputs,
+)
+from baselines.grid.presets import ENVS, PRESETS, config_differences
+from baselines.grid.stages import StageReport, offline_stage, run_cells, try_cell_lock
+from baselines.grid.workers import init_worker, run_cell
+from baselines.plots import FEW_SEEDS
+from baselines.reproduce import main
 from pps_explore.provenance import source_info
 from tests.helpers import REPO, popen, run_module
 
@@ -243,10 +262,10 @@ def test_out_dir_of_another_configuration_is_refused(tmp_path, capsys):
 def test_config_differences_are_empty_only_for_equal_configs():
     """A key only one side holds differs even when the other side's value is None."""
     config = {"offline_steps": 200, "collector_net": None}
-    assert reproduce._config_differences(dict(config), config) == []
-    assert reproduce._config_differences({"offline_steps": 200}, config) == ["collector_net"]
+    assert config_differences(dict(config), config) == []
+    assert config_differences({"offline_steps": 200}, config) == ["collector_net"]
     old = {"offline_steps": 1, "collector_net": None, "extra": 0}
-    assert reproduce._config_differences(old, config) == ["extra", "offline_steps"]
+    assert config_differences(old, config) == ["extra", "offline_steps"]
 
 
 def test_grid_axes_in_an_older_record_are_no_difference():
@@ -254,8 +273,8 @@ def test_grid_axes_in_an_older_record_are_no_difference():
     config = SMOKE.config()
     assert "collectors" not in config
     old = {**config, "collectors": ["pps", "ddpg", "sac"], "seeds": [0], "envs": ["x"]}
-    assert reproduce._config_differences(old, config) == []
-    assert reproduce._config_differences({**old, "offline_steps": 1}, config) == ["offline_steps"]
+    assert config_differences(old, config) == []
+    assert config_differences({**old, "offline_steps": 1}, config) == ["offline_steps"]
 
 
 @pytest.mark.parametrize("record", COMMITTED_RECORDS, ids=lambda p: p.parent.name)
@@ -266,8 +285,8 @@ def test_every_committed_results_dir_is_accepted_by_its_preset(record, tmp_path,
     collectors became an axis, though the page said its command would skip every cell.
     """
     old = json.loads(record.read_text())
-    preset = reproduce.PRESETS[old["name"]]
-    assert reproduce._config_differences(old, preset.config()) == []
+    preset = PRESETS[old["name"]]
+    assert config_differences(old, preset.config()) == []
     out = tmp_path / record.parent.name
     out.mkdir()
     (out / "preset.json").write_text(record.read_text())
@@ -285,8 +304,8 @@ def test_committed_tables_are_what_the_runner_makes_of_their_cells(record, tmp_p
     committed = record.parent
     out = tmp_path / committed.name
     shutil.copytree(committed, out, ignore=shutil.ignore_patterns(*OUTPUTS, "*.png"))
-    preset = reproduce.PRESETS[json.loads(record.read_text())["name"]]
-    paths = reproduce.write_outputs(out, preset)
+    preset = PRESETS[json.loads(record.read_text())["name"]]
+    paths = write_outputs(out, preset)
     differ = [
         path.name
         for path in paths.values()
@@ -344,14 +363,14 @@ def test_describe_and_estimates(capsys):
     assert paper.offline_steps == 200_000 and paper.eval_every == 5_000
     assert paper.eval_episodes == 1 and paper.collector_net is None
     assert paper.offline_hidden == (256, 256) and paper.learners == ("d3rlpy-sac",)
-    assert set(paper.envs) == set(reproduce.ENVS)
+    assert set(paper.envs) == set(ENVS)
 
 
 def test_estimates_divide_by_the_machine_speed(monkeypatch, capsys):
     """A machine at half the reference speed: every estimate twice as long, and said so."""
     paper = PRESETS["paper"]
-    cell = reproduce.offline_cells(paper)[0]
-    assert reproduce.cell_seconds(paper, cell, 0.5) == 2 * reproduce.cell_seconds(paper, cell)
+    cell = offline_cells(paper)[0]
+    assert cell_seconds(paper, cell, 0.5) == 2 * cell_seconds(paper, cell)
     slow, ref = estimate(paper, 0.5), estimate(paper)
     assert slow.worker_s == {k: 2 * v for k, v in ref.worker_s.items()}
     monkeypatch.setattr(reproduce, "machine_speed", lambda: 0.5)
@@ -405,22 +424,22 @@ def test_machine_speed_is_the_one_thread_gemm_rate_over_the_reference(gflops, sp
         return [gflops, 0.0, 2 * gflops][len(seen) - 1]  # a slow and a fast outlier
 
     monkeypatch.setattr(bench_throughput, "gemm_gflops", fake_gemm)
-    reproduce.machine_speed.cache_clear()
+    machine_speed.cache_clear()
     try:
-        assert reproduce.machine_speed() == pytest.approx(speed)
-        assert reproduce.machine_speed() == pytest.approx(speed)  # measured once
+        assert machine_speed() == pytest.approx(speed)
+        assert machine_speed() == pytest.approx(speed)  # measured once
     finally:
-        reproduce.machine_speed.cache_clear()
+        machine_speed.cache_clear()
     assert seen == [(1, 0.1)] * 3
     assert torch.get_num_threads() == threads
 
 
 def _finish(out: Path, cell: Cell) -> None:
-    """The files that make ``cell`` finished (:func:`reproduce.is_finished`)."""
+    """The files that make ``cell`` finished (:func:`is_finished`)."""
     paths = (
-        [reproduce.offline_curve_path(out, cell)]
+        [offline_curve_path(out, cell)]
         if cell.stage == "offline"
-        else [reproduce.collect_json_path(out, cell), reproduce.direct_curve_path(out, cell)]
+        else [collect_json_path(out, cell), direct_curve_path(out, cell)]
     )
     for path in paths:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -433,20 +452,20 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     """Finished cells, the rest's cost, and the datasets the offline stage re-collects."""
     preset = dataclasses.replace(SMOKE, seeds=(0, 1), collectors=("pps", "sac"))
     out = tmp_path / "out"
-    collect = reproduce.collect_cells(preset)
-    offline = reproduce.offline_cells(preset)
+    collect = collect_cells(preset)
+    offline = offline_cells(preset)
     for cell in collect[:3]:  # pps-s0, pps-s1, sac-s0
         _finish(out, cell)
     _finish(out, offline[0])  # pps-s0
     (out / "preset.json").write_text(json.dumps(preset.config()))
-    ready = {reproduce.dataset_id(preset, "DoubleIntegrator", "pps", 1)}
-    monkeypatch.setattr(reproduce, "_dataset_ready", lambda ds_id, steps: ds_id in ready)
-    secs = {c: reproduce.cell_seconds(preset, c) for c in collect + offline}
+    ready = {dataset_id(preset, "DoubleIntegrator", "pps", 1)}
+    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: ds_id in ready)
+    secs = {c: cell_seconds(preset, c) for c in collect + offline}
 
     def minutes(cells):
         return f"~{sum(secs[c] for c in cells) / 60:,.0f} worker-minutes"
 
-    text = reproduce.describe_progress(preset, out, "all", 2)
+    text = describe_progress(preset, out, "all", 2)
     # sac-s1 is collected by the collect stage; sac-s0 is finished but not in the root
     assert text.splitlines()[1:] == [
         f"  collect      3 of 4 cells finished, 1 to run ({minutes(collect[3:])})",
@@ -454,7 +473,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
         f"({minutes(collect[2:3])})",
         f"  offline      1 of 4 cells finished, 3 to run ({minutes(offline[1:])})",
         f"  remaining    {minutes(collect[2:] + offline[1:])}, "
-        + reproduce.minutes_text(
+        + minutes_text(
             secs[collect[3]]
             + secs[collect[2]]
             + schedule_seconds([secs[c] for c in offline[1:]], 2)
@@ -462,7 +481,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
         + " with 2 workers, at the reference machine's measured rates",
     ]
     # the offline stage alone collects sac-s1 too
-    text = reproduce.describe_progress(preset, out, "offline", 2)
+    text = describe_progress(preset, out, "offline", 2)
     assert "  re-collect   2 datasets not in the local Minari root" in text
     assert "collect      " not in text.replace("re-collect", "")
     # through the CLI, with the selection's axes; nothing is written
@@ -479,7 +498,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     assert not (tmp_path / "new").exists()
     # another configuration's out dir
     (out / "preset.json").write_text(json.dumps({**preset.config(), "offline_steps": 1}))
-    text = reproduce.describe_progress(preset, out, "all", 2)
+    text = describe_progress(preset, out, "all", 2)
     assert "holds results of another configuration (offline_steps differ)" in text
     with pytest.raises(SystemExit) as info:  # describes, then says a run would be refused
         main(["--preset", "smoke", "--describe", "--out-dir", str(out)])
@@ -537,8 +556,8 @@ class _SlowExecutor(_FakeExecutor):
         self.out, self.waits, self.timeouts = out, waits, []
 
     def submit(self, preset, cell, out):
-        assert not reproduce.progress_path(out, cell).exists()  # no stale report shown
-        writer = ProgressWriter(reproduce.progress_path(out, cell))
+        assert not progress_path(out, cell).exists()  # no stale report shown
+        writer = ProgressWriter(progress_path(out, cell))
         writer.start("collecting", 300, "env steps")
         writer.update(150, 2.5)
         return super().submit(preset, cell, out)
@@ -553,7 +572,7 @@ class _SlowExecutor(_FakeExecutor):
 
 def test_running_cells_report_their_progress(tmp_path, capsys):
     cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("ddpg", "sac")]
-    stale = reproduce.progress_path(tmp_path, cells[0])
+    stale = progress_path(tmp_path, cells[0])
     stale.parent.mkdir(parents=True)
     stale.write_text("{}")  # a killed run's: removed before the cell starts
     slow = _SlowExecutor(tmp_path, waits=2)
@@ -614,7 +633,7 @@ def test_grid_prints_progress_lines_and_leaves_no_progress_files(tmp_path):
 def test_cell_another_invocation_holds_is_not_run(tmp_path, capsys):
     """A locked cell is left to its holder; a cell finished meanwhile is skipped."""
     cells = [Cell("collect", "DoubleIntegrator", c, 0) for c in ("pps", "ddpg", "sac")]
-    held, holder = reproduce._try_cell_lock(tmp_path, cells[1])  # "another invocation"
+    held, holder = try_cell_lock(tmp_path, cells[1])  # "another invocation"
     assert held is not None and holder == ""
     fake, report = _FakeExecutor(bad=set()), StageReport()
     results = run_cells(cells, SMOKE, tmp_path, lambda: fake, report, "collect")
@@ -625,7 +644,7 @@ def test_cell_another_invocation_holds_is_not_run(tmp_path, capsys):
     )
     held.close()  # it ended: the cell is free, and the others were released
     for cell in cells:
-        lock, _ = reproduce._try_cell_lock(tmp_path, cell)
+        lock, _ = try_cell_lock(tmp_path, cell)
         assert lock is not None
         lock.close()
     fake, report = _FakeExecutor(bad=set()), StageReport()
@@ -640,21 +659,22 @@ def test_offline_cell_on_a_dataset_another_invocation_collects_is_not_run(tmp_pa
     """Its dataset's re-collect is held elsewhere: the cell waits for a rerun, not fails."""
     pps = Cell("collect", "DoubleIntegrator", "pps", 0)
     monkeypatch.setattr(
-        reproduce, "_missing_datasets", lambda preset, cells: [c.collect_cell() for c in cells]
+        "baselines.grid.stages.missing_datasets",
+        lambda preset, cells: [c.collect_cell() for c in cells],
     )
-    held, _ = reproduce._try_cell_lock(tmp_path, pps)
+    held, _ = try_cell_lock(tmp_path, pps)
     fake = _FakeExecutor(bad=set())
     try:
-        report = reproduce._offline_stage(SMOKE, tmp_path, lambda: fake, set())
+        report = offline_stage(SMOKE, tmp_path, lambda: fake, set())
     finally:
         held.close()
-    offline_pps = next(c for c in reproduce.offline_cells(SMOKE) if c.collector == "pps")
+    offline_pps = next(c for c in offline_cells(SMOKE) if c.collector == "pps")
     assert sorted(report.busy) == sorted([pps.label, offline_pps.label])
     assert offline_pps not in fake.order and (report.failed, report.recollected) == (0, 2)
     assert sorted(c.collector for c in fake.order if c.stage == "offline") == ["ddpg", "sac"]
     # the same when this invocation's own collect stage found the collect cell held
     fake = _FakeExecutor(bad=set())
-    report = reproduce._offline_stage(SMOKE, tmp_path, lambda: fake, set(), {pps.label})
+    report = offline_stage(SMOKE, tmp_path, lambda: fake, set(), {pps.label})
     assert report.busy == [offline_pps.label] and pps not in fake.order
 
 
@@ -760,7 +780,7 @@ def _semaphores_of_a_disabled_bar(init: bool) -> list[str]:
     seen: list[str] = []
     tracker.register = lambda name, rtype: seen.append(rtype)
     if init:
-        reproduce.init_worker()
+        init_worker()
     from tqdm import tqdm
 
     tqdm(total=1, disable=True).close()
@@ -786,10 +806,10 @@ def test_workers_bars_make_no_semaphore_an_interrupt_would_leak(init):
 def test_run_cell_leaves_its_traceback(tmp_path):
     cell = Cell("collect", "DoubleIntegrator", "bogus", 0)
     with pytest.raises(ValueError, match="unknown collector 'bogus'"):
-        reproduce.run_cell(SMOKE, cell, str(tmp_path))
-    text = reproduce.error_path(tmp_path, cell).read_text()
+        run_cell(SMOKE, cell, str(tmp_path))
+    text = error_path(tmp_path, cell).read_text()
     assert "Traceback" in text and "unknown collector" in text
-    assert not reproduce.collect_json_path(tmp_path, cell).exists()
+    assert not collect_json_path(tmp_path, cell).exists()
 
 
 def test_ray_executor_without_a_cluster_is_one_line(tmp_path):
@@ -843,7 +863,7 @@ def test_coverage_table_cells_median_iqr_and_one_seed():
         {"env": "DoubleIntegrator", "collector": "pps", "coverage": v, "steps": 100_000}
         for v in pps
     ] + [{"env": "DoubleIntegrator", "collector": "sac", "coverage": 21.04, "steps": 100_000}]
-    md = reproduce.coverage_markdown(records, PRESETS["paper"])
+    md = coverage_markdown(records, PRESETS["paper"])
     q25, q50, q75 = np.percentile(pps, [25, 50, 75])
     row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
     cells = [c.strip() for c in row.strip("|").split("|")]
@@ -871,10 +891,10 @@ def test_returns_table_lists_few_seeds_and_gives_quartiles_of_more(values, cell)
         for seed, value in enumerate(values)
         for step, r in ((0, -1.0), (200_000, value))
     ]
-    md = reproduce.returns_markdown(rows, PRESETS["paper"])
+    md = returns_markdown(rows, PRESETS["paper"])
     row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
     assert row == f"| 1D Double Integrator | {cell} |"
-    if len(values) > reproduce.FEW_SEEDS:  # the quartiles against numpy's
+    if len(values) > FEW_SEEDS:  # the quartiles against numpy's
         q25, q50, q75 = np.percentile(values, [25, 50, 75])
         assert cell == f"{q50:.1f} ({q25:.1f} to {q75:.1f})"
 
@@ -892,7 +912,7 @@ def test_returns_table_ignores_rows_without_a_return():
             (2, 10_000, "nan"),  # seed 2 has no return at all
         ]
     ]
-    md = reproduce.returns_markdown(rows, PRESETS["paper"])
+    md = returns_markdown(rows, PRESETS["paper"])
     row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
     assert row == "| 1D Double Integrator | 242.2 (2 seeds: 174.0, 310.5) |"
 

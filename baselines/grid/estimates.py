@@ -1,0 +1,255 @@
+"""What the cells cost: the rates measured on the reference machine, this machine's speed."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import statistics
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from baselines.cell_progress import minutes_text
+from baselines.grid.cells import Cell, collect_cells, is_finished, offline_cells
+from baselines.grid.presets import EPISODE_STEPS, PPS_SAMPLERS, Preset, other_configuration
+from baselines.grid.workers import missing_datasets
+from baselines.torch_threads import torch_on_threads
+
+__all__ = [
+    "CELL_SETUP_S",
+    "ENV_STEP_S",
+    "EVAL_POLICY_S",
+    "Estimate",
+    "OFFLINE_UPDATES_PER_S",
+    "PPS_STEPS_PER_S",
+    "REFERENCE_GEMM_GFLOPS",
+    "SB3_STEPS_PER_S",
+    "cell_seconds",
+    "describe",
+    "describe_progress",
+    "estimate",
+    "machine_speed",
+    "rates_note",
+    "schedule_seconds",
+]
+
+# Measured on the reference machine (see baselines.reproduce's docstring); only for estimates
+# and the cells' order.
+SB3_STEPS_PER_S = 70.0  # 37.5 until 2026-12-15: paper cells under an unrecorded load
+OFFLINE_UPDATES_PER_S = 80.0
+PPS_STEPS_PER_S = 4000.0
+EVAL_POLICY_S = 4e-4
+ENV_STEP_S = {
+    "DoubleIntegrator": 2e-4,
+    "PlanarArm": 2e-3,
+    "Acrobot-cont": 2.5e-4,
+    "MountainCar-cont": 1.2e-4,
+}
+CELL_SETUP_S = 10.0
+REFERENCE_GEMM_GFLOPS = 158.8
+"""Single-thread float32 GEMM rate of the machine the rates above were measured on
+(``baselines/results/throughput.md``, 2026-12-15): :func:`machine_speed` divides by it."""
+
+
+# --------------------------------------------------------------------------- estimates
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Estimated cost of a preset (:mod:`baselines.reproduce` says how the rates were measured).
+
+    Attributes:
+        cells: Number of cells per stage.
+        worker_s: Worker-seconds per stage.
+    """
+
+    cells: dict[str, int]
+    worker_s: dict[str, float]
+
+    @property
+    def worker_minutes(self) -> float:
+        """Total worker-minutes."""
+        return sum(self.worker_s.values()) / 60.0
+
+    def wall_minutes(self, workers: int) -> float:
+        """A lower bound of the wall time with ``workers`` parallel workers."""
+        return self.worker_minutes / max(1, workers)
+
+
+def _n_evals(steps: int, every: int) -> int:
+    return len(range(every, steps, every)) + 2  # step 0, every K, the last step
+
+
+def cell_seconds(preset: Preset, cell: Cell, speed: float = 1.0) -> float:
+    """Estimated seconds of one cell (for the estimate and the longest-first order).
+
+    ``speed`` is the machine's speed relative to the one the rates were measured on
+    (:func:`machine_speed`); the estimate is divided by it.
+    """
+    return _reference_cell_seconds(preset, cell) / speed
+
+
+def _reference_cell_seconds(preset: Preset, cell: Cell) -> float:
+    eval_step = ENV_STEP_S.get(cell.env, 5e-4) + EVAL_POLICY_S
+    episode = EPISODE_STEPS.get(cell.env, 1000) * preset.eval_episodes * eval_step
+    if cell.stage == "offline":
+        work = preset.offline_steps / OFFLINE_UPDATES_PER_S
+        return CELL_SETUP_S + work + _n_evals(preset.offline_steps, preset.eval_every) * episode
+    if cell.collector in PPS_SAMPLERS:
+        return CELL_SETUP_S + preset.collect_steps / PPS_STEPS_PER_S
+    work = preset.collect_steps / SB3_STEPS_PER_S
+    return CELL_SETUP_S + work + _n_evals(preset.collect_steps, preset.eval_every) * episode
+
+
+def estimate(preset: Preset, speed: float = 1.0) -> Estimate:
+    """Worker-seconds of every stage of ``preset``, at the measured rates over ``speed``.
+
+    The rates are for the paper's network sizes; the smoke preset's tiny networks run
+    faster than estimated. ``speed``: see :func:`machine_speed`.
+    """
+    cells = {"collect_pps": 0, "collect_sb3": 0, "offline": 0}
+    secs = dict.fromkeys(cells, 0.0)
+    for cell in collect_cells(preset) + offline_cells(preset):
+        key = (
+            "offline"
+            if cell.stage == "offline"
+            else ("collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3")
+        )
+        cells[key] += 1
+        secs[key] += cell_seconds(preset, cell, speed)
+    return Estimate(cells=cells, worker_s=secs)
+
+
+def schedule_seconds(seconds: Sequence[float], workers: int) -> float:
+    """Estimated wall time of cells of ``seconds`` each, longest first on ``workers``.
+
+    Each cell starts on the worker that frees up first, as
+    :func:`baselines.grid.stages.run_cells` runs them; unlike :meth:`Estimate.wall_minutes`
+    this counts the last, partly idle round.
+    """
+    loads = [0.0] * max(1, workers)
+    for secs in sorted(seconds, reverse=True):
+        loads[loads.index(min(loads))] += secs
+    return max(loads)
+
+
+@functools.cache
+def machine_speed() -> float:
+    """This machine's single-thread speed relative to the one the rates were measured on.
+
+    The ratio of one thread's float32 GEMM rate (:func:`baselines.bench_throughput.
+    gemm_gflops`, the median of three 0.1 s runs) to :data:`REFERENCE_GEMM_GFLOPS`,
+    clipped to [0.05, 20]; measured once per process, as things stand (cells already
+    running beside it count). A rough guide: the cells are small-network updates with
+    Python around them, and their time follows the GEMM rate only loosely. On 2026-12-16
+    one machine read 0.35 to 0.56 in five idle runs (``baselines/results/machine_speed/``),
+    while its DDPG and SAC collect cells on the double integrator ran 3.1 and 3.4 times
+    as long as the reference machine's (sharing it with test runs for part of the time;
+    docs/reproduction.md).
+    """
+    from baselines.bench_throughput import gemm_gflops
+
+    with torch_on_threads(1):
+        gflops = statistics.median(gemm_gflops(seconds=0.1) for _ in range(3))
+    return min(max(gflops / REFERENCE_GEMM_GFLOPS, 0.05), 20.0)
+
+
+def rates_note(speed: float, given: bool = False) -> str:
+    """How an estimate was made, for the progress and ``--describe`` lines.
+
+    ``given``: ``speed`` came from ``--machine-speed`` rather than :func:`machine_speed`.
+    """
+    if speed == 1.0:
+        return "at the reference machine's measured rates"
+    source = "--machine-speed" if given else "this machine's speed"
+    return f"at the reference machine's measured rates x{speed:.2f} ({source})"
+
+
+def describe(preset: Preset, speed: float = 1.0, speed_given: bool = False) -> str:
+    """The preset's settings and estimated cost, for ``--describe``.
+
+    ``speed`` is this machine's (:func:`machine_speed`, or ``--machine-speed`` where
+    ``speed_given``); the estimates divide by it.
+    """
+    est = estimate(preset, speed)
+    lines = [f"preset {preset.name}: {preset.summary}"]
+    for key, value in dataclasses.asdict(preset).items():
+        if key not in ("name", "summary"):
+            lines.append(f"  {key:20s} {value}")
+    for key, n in est.cells.items():
+        if n:
+            each = est.worker_s[key] / n / 60.0
+            lines.append(f"  {key:20s} {n} cells, ~{each:.1f} min each")
+    lines.append(
+        f"  estimate             ~{est.worker_minutes:,.0f} worker-minutes "
+        f"(~{est.wall_minutes(2):,.0f} min with 2 workers), "
+        f"{rates_note(speed, speed_given)}"
+    )
+    return "\n".join(lines)
+
+
+def describe_progress(
+    preset: Preset,
+    out: Path,
+    stage: str,
+    workers: int,
+    speed: float = 1.0,
+    speed_given: bool = False,
+) -> str:
+    """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
+
+    Per stage: the cells already finished and those to run, with their estimated worker-minutes; for
+    the offline stage also the datasets that are not in the local Minari root, which it re-collects
+    first (collection is deterministic). The wall time is :func:`schedule_seconds` of each stage on
+    ``workers``, the stages one after the other, as :func:`baselines.reproduce.main` runs them.
+    Reads ``out`` and the Minari root; writes nothing.
+
+    Args:
+        preset: The preset with the grid's axes as selected (``--envs`` etc.).
+        out: The results directory.
+        stage: ``collect``, ``offline`` or ``all``.
+        workers: Cells at once.
+        speed: This machine's speed (:func:`machine_speed`); the estimates divide by it.
+        speed_given: ``speed`` came from ``--machine-speed`` (said so in the last line).
+    """
+    lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
+    if keys := other_configuration(out, preset):
+        return "\n".join(
+            [*lines, f"  holds results of another configuration ({', '.join(keys)} differ)"]
+        )
+    stages: list[tuple[str, list[Cell], list[Cell]]] = []
+    collect_todo: list[Cell] = []
+    if stage in ("collect", "all"):
+        cells = collect_cells(preset)
+        collect_todo = [c for c in cells if not is_finished(out, c)]
+        stages.append(("collect", cells, collect_todo))
+    if stage in ("offline", "all"):
+        cells = offline_cells(preset)
+        todo = [c for c in cells if not is_finished(out, c)]
+        # the collect stage, when it runs first, makes the datasets of its own cells
+        recollect = missing_datasets(
+            preset, [c for c in todo if c.collect_cell() not in collect_todo]
+        )
+        stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
+    total_s = wall_s = 0.0
+    for name, cells, todo in stages:
+        seconds = [cell_seconds(preset, c, speed) for c in todo]
+        total_s += sum(seconds)
+        wall_s += schedule_seconds(seconds, workers)
+        if name == "re-collect":
+            if todo:
+                lines.append(
+                    f"  {name:12s} {len(todo)} dataset{'s' * (len(todo) != 1)} not in the "
+                    "local Minari root, "
+                    f"collected again first (~{sum(seconds) / 60:,.0f} worker-minutes)"
+                )
+            continue
+        lines.append(
+            f"  {name:12s} {len(cells) - len(todo)} of {len(cells)} cells finished, "
+            f"{len(todo)} to run (~{sum(seconds) / 60:,.0f} worker-minutes)"
+        )
+    lines.append(
+        f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
+        f"{minutes_text(wall_s)} with {workers} workers, {rates_note(speed, speed_given)}"
+    )
+    return "\n".join(lines)

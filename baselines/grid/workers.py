@@ -1,0 +1,285 @@
+"""One cell in a worker process: collect a dataset, or train a learner offline on one."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import logging
+import os
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from baselines.atomic import atomic_write_json, atomic_write_text, read_json
+from baselines.cell_progress import ProgressWriter
+from baselines.grid.cells import (
+    Cell,
+    collect_json_path,
+    dataset_id,
+    direct_curve_path,
+    error_path,
+    offline_curve_path,
+    progress_path,
+)
+from baselines.grid.presets import ALL_COLLECTORS, PPS_SAMPLERS, SB3_COLLECTORS, Preset
+
+__all__ = [
+    "THREAD_VARS",
+    "dataset_ready",
+    "init_worker",
+    "missing_datasets",
+    "ray_cell",
+    "run_cell",
+]
+
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+# --------------------------------------------------------------------------- workers
+
+
+def init_worker() -> None:
+    """Process initializer: one thread for torch, BLAS and OpenMP; quiet libraries."""
+    import warnings
+
+    for var in THREAD_VARS:
+        os.environ[var] = "1"
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(1)
+    warnings.simplefilter("ignore")
+    if "gym" not in sys.modules:  # SB3 and d3rlpy import the legacy gym, which prints a notice
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.suppress(ImportError):
+            import gym  # noqa: F401
+    with contextlib.suppress(ImportError):
+        import structlog
+
+        structlog.configure(wrapper_class=structlog.make_filtering_bound_logger(logging.WARNING))
+    # The workers draw no bars, but a tqdm instance (the offline learners' disabled one)
+    # makes tqdm's default write lock, a multiprocessing semaphore; a worker terminated by
+    # an interrupt leaves it to the resource tracker, which then warns of it on stderr,
+    # after the driver's one-line message.
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
+
+
+def _rel(out: Path, path: Path) -> str:
+    try:
+        return str(path.relative_to(out))
+    except ValueError:
+        return str(path)
+
+
+def dataset_ready(ds_id: str, steps: int) -> bool:
+    """Whether the local Minari root holds ``ds_id`` with ``steps`` transitions."""
+    import warnings
+
+    import minari
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return int(minari.load_dataset(ds_id).total_steps) == steps
+    except Exception:  # missing, half-written or unreadable: collect it again
+        return False
+
+
+def missing_datasets(preset: Preset, cells: Sequence[Cell]) -> list[Cell]:
+    """The collect cells of the datasets ``cells`` train on that the local root lacks.
+
+    A dataset counts as missing when :func:`dataset_ready` says so (absent, unreadable
+    or of another size); each collect cell is listed once, in the order of ``cells``.
+    """
+    needed = dict.fromkeys(c.collect_cell() for c in cells)  # once each, in order
+    return [
+        c
+        for c in needed
+        if not dataset_ready(dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps)
+    ]
+
+
+def _collect(
+    preset: Preset,
+    cell: Cell,
+    out: Path,
+    progress: ProgressWriter,
+    phase: str = "collecting",
+) -> dict[str, Any]:
+    """Run one collect cell and write its JSON (always replaces its dataset).
+
+    ``progress`` hears of its env steps as the phase ``phase``.
+    """
+    progress.start(phase, preset.collect_steps, "env steps")
+    import warnings
+
+    from pps_explore import resolve_env_id
+
+    started = time.perf_counter()
+    env_id = resolve_env_id(cell.env)
+    ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
+    result: dict[str, Any] = {
+        "env": cell.env,
+        "env_id": env_id,
+        "collector": cell.collector,
+        "seed": cell.seed,
+        "preset": preset.name,
+        "dataset_id": ds_id,
+        "config": preset.config(),
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if cell.collector in PPS_SAMPLERS:
+            from pps_explore import PlannerExplorer, default_config, make_env
+
+            env = make_env(cell.env)
+            sampler = PPS_SAMPLERS[cell.collector]
+            try:
+                config = default_config(env_id, seed=cell.seed, sampler=sampler)
+                explorer = PlannerExplorer(env, config)
+                dataset = explorer.collect(
+                    preset.collect_steps,
+                    dataset_id=ds_id,
+                    overwrite=True,
+                    progress=lambda _: progress.update(explorer.stats.transitions),
+                )
+            finally:
+                env.close()
+            result.update(
+                steps=int(dataset.total_steps),
+                episodes=int(dataset.total_episodes),
+                coverage=explorer.last_coverage,
+                tree_nodes=explorer.tree_size,
+                curve=None,
+            )
+        else:
+            from baselines.collect import (
+                SB2_DDPG_KWARGS,
+                SB2_DDPG_NOISE_SIGMA,
+                SB2_DDPG_POLICY_KWARGS,
+                collect,
+            )
+
+            curve = direct_curve_path(out, cell)
+            if cell.collector not in SB3_COLLECTORS:
+                raise ValueError(
+                    f"unknown collector {cell.collector!r}: use one of {', '.join(ALL_COLLECTORS)}"
+                )
+            algo, sb2 = SB3_COLLECTORS[cell.collector]
+            res = collect(
+                algo,
+                cell.env,
+                preset.collect_steps,
+                cell.seed,
+                dataset_id=ds_id,
+                overwrite=True,
+                eval_every=preset.eval_every,
+                eval_episodes=preset.eval_episodes,
+                curve_path=curve,
+                policy_kwargs=SB2_DDPG_POLICY_KWARGS if sb2 else preset.policy_kwargs(),
+                algo_kwargs={**preset.algo_kwargs(), **(SB2_DDPG_KWARGS if sb2 else {})},
+                noise_sigma=SB2_DDPG_NOISE_SIGMA if sb2 else None,
+                torch_threads=1,
+                on_eval=progress.point,
+            )
+            result.update(
+                steps=res.steps,
+                episodes=res.episodes,
+                coverage=res.coverage,
+                curve=_rel(out, curve),
+            )
+    result["wall_s"] = time.perf_counter() - started
+    path = collect_json_path(out, cell)
+    if not _same_but_wall_s(read_json(path), result):
+        atomic_write_json(path, result)
+    return result
+
+
+def _same_but_wall_s(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> bool:
+    """Whether a collect record on disk says all ``new`` says but for its wall time.
+
+    A re-collection (a fresh Minari root) that gives the same dataset keeps the record of
+    the first collection, so committed results do not change with each machine.
+    """
+    if old is None:
+        return False
+    fresh = json.loads(json.dumps(dict(new), sort_keys=True, default=str))
+    return {k: v for k, v in old.items() if k != "wall_s"} == {
+        k: v for k, v in fresh.items() if k != "wall_s"
+    }
+
+
+def _offline(preset: Preset, cell: Cell, out: Path, progress: ProgressWriter) -> dict[str, Any]:
+    """Run one offline cell (its collect cell first if the dataset is missing)."""
+    import warnings
+
+    from baselines.offline import train_offline
+
+    started = time.perf_counter()
+    ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
+    recollected = False
+    if not dataset_ready(ds_id, preset.collect_steps):
+        _collect(preset, cell.collect_cell(), out, progress, "re-collecting its dataset")
+        recollected = True
+    progress.start("training", preset.offline_steps, "updates")
+    curve = offline_curve_path(out, cell)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = train_offline(
+            ds_id,
+            cell.learner,
+            preset.offline_steps,
+            cell.seed,
+            eval_every=preset.eval_every,
+            eval_episodes=preset.eval_episodes,
+            out=curve,
+            hidden=preset.offline_hidden,
+            batch_size=preset.offline_batch_size,
+            on_eval=progress.point,
+        )
+    return {
+        "curve": _rel(out, curve),
+        "final_return": res.points[-1].mean_return,
+        "updates_per_s": res.updates_per_s,
+        "recollected": recollected,
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def run_cell(preset: Preset, cell: Cell, out_dir: str) -> dict[str, Any]:
+    """Run one cell in a worker; a failure leaves its traceback in ``<out>/errors/``.
+
+    Args:
+        preset: The preset.
+        cell: The cell.
+        out_dir: The out dir (a string: it crosses process and machine boundaries).
+
+    Returns:
+        A summary of what the cell did (``wall_s`` included).
+    """
+    out = Path(out_dir)
+    err = error_path(out, cell)
+    progress = ProgressWriter(progress_path(out, cell))
+    try:
+        result = (_offline if cell.stage == "offline" else _collect)(preset, cell, out, progress)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            atomic_write_text(err, traceback.format_exc())
+        raise
+    finally:
+        progress.close()
+    err.unlink(missing_ok=True)
+    return result
+
+
+def ray_cell(preset: Preset, cell: Cell, out_dir: str) -> dict[str, Any]:
+    """:func:`run_cell` in a Ray task (the task sets its threads first)."""
+    init_worker()
+    return run_cell(preset, cell, out_dir)
