@@ -105,8 +105,10 @@ collect before offline. A failing cell is reported in one line (its traceback go
 
 Outputs, recomputed after every run from all cell files under the out dir (earlier runs
 with other ``--envs``/``--seeds`` included): ``coverage.csv``,
-``coverage.md`` (Table 1: median (IQR) over seeds, beside the paper's numbers),
-``returns.csv`` (every learning curve point; ``kind`` ``direct`` or ``indirect``),
+``coverage.md`` (Table 1: median (IQR) over seeds, beside the paper's numbers; then each
+dataset's coverage by seed), ``returns.csv`` (every learning curve point; ``kind``
+``direct`` or ``indirect``), ``returns.md`` (final returns: median and quartiles, then by
+seed),
 ``run.json`` (preset, machine, wall time per stage, cells done/skipped/failed/busy, and a
 summary of each earlier invocation in ``earlier_runs``) and the
 figures of :mod:`baselines.plots` (``learning_curves.png``, ``coverage_heatmap.png``, PPS

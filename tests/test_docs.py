@@ -562,7 +562,8 @@ class Quoted:
     """A results table a page copies: ``results/<results>/<table>`` under ``heading``.
 
     ``index``: which table of the section (0 the first); ``renames``: the page's column
-    titles that differ from the table's (``{page title: table title}``). The page may
+    titles that differ from the table's (``{page title: table title}``); ``source_index``:
+    which table of the results file (0 the summary, 1 its "By seed" table). The page may
     leave columns out, never rows.
     """
 
@@ -572,13 +573,16 @@ class Quoted:
     results: str
     table: str
     renames: tuple[tuple[str, str], ...] = ()
+    source_index: int = 0
 
 
 QUOTED_TABLES = (
     Quoted("docs/reproduction.md", "### Q1: coverage", 0, "quick", "coverage.md"),
     Quoted("docs/reproduction.md", "### Q2: returns", 0, "quick", "returns.md"),
     Quoted("docs/reproduction.md", "## Paper preset", 0, "paper", "coverage.md"),
+    Quoted("docs/reproduction.md", "## Paper preset", 1, "paper", "coverage.md", source_index=1),
     Quoted("docs/reproduction.md", "### Q2 at seeds", 0, "paper", "returns.md"),
+    Quoted("docs/reproduction.md", "### Q2 at seeds", 1, "paper", "returns.md", source_index=1),
     Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
     Quoted(
         "docs/environments.md",
@@ -608,6 +612,13 @@ QUOTED_TABLES = (
 
 _ROW_KEY = {"env", "environment"}
 """Titles of the first column: the row's env, the key rows are matched by."""
+_SUB_KEY = {"collector", "method"}
+"""Title of a second key column (the "By seed" tables have a row per env and method)."""
+
+
+def _key_columns(header: list[str]) -> int:
+    """How many leading columns name a row: the env, and a collector or method if given."""
+    return 2 if len(header) > 1 and header[1].lower() in _SUB_KEY else 1
 
 
 def markdown_tables(lines: list[str]) -> list[list[list[str]]]:
@@ -682,19 +693,26 @@ def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
     )
     page = tables[quoted.index]
     source = ROOT / "baselines" / "results" / quoted.results / quoted.table
-    (committed,) = markdown_tables(source.read_text(encoding="utf-8").splitlines())
+    results = markdown_tables(source.read_text(encoding="utf-8").splitlines())
+    assert len(results) > quoted.source_index, f"{rel(source)}: no table {quoted.source_index}"
+    committed = results[quoted.source_index]
     assert page[0][0].lower() in _ROW_KEY and committed[0][0].lower() in _ROW_KEY
+    n_key = _key_columns(committed[0])
+    assert _key_columns(page[0]) == n_key, f"{quoted.page}: key columns differ from {rel(source)}"
     renames = dict(quoted.renames)
     titles = [renames.get(t, t) for t in page[0]]
-    missing = [t for t in titles[1:] if t not in committed[0]]
+    missing = [t for t in titles[n_key:] if t not in committed[0]]
     assert not missing, f"{quoted.page}: columns {missing} are not in {rel(source)}"
-    rows = {row[0]: dict(zip(committed[0], row, strict=True)) for row in committed[1:]}
-    assert [r[0] for r in page[1:]] == list(rows), f"{quoted.page}: rows differ from {rel(source)}"
+    rows = {
+        " / ".join(row[:n_key]): dict(zip(committed[0], row, strict=True)) for row in committed[1:]
+    }
+    keys = [" / ".join(r[:n_key]) for r in page[1:]]
+    assert keys == list(rows), f"{quoted.page}: rows differ from {rel(source)}"
     differ = [
-        f"{row[0]} / {title}: page {cell!r}, {quoted.table} {rows[row[0]][title]!r}"
-        for row in page[1:]
-        for title, cell in zip(titles[1:], row[1:], strict=True)
-        if cell.replace("**", "") != rows[row[0]][title]
+        f"{key} / {title}: page {cell!r}, {quoted.table} {rows[key][title]!r}"
+        for key, row in zip(keys, page[1:], strict=True)
+        for title, cell in zip(titles[n_key:], row[n_key:], strict=True)
+        if cell.replace("**", "") != rows[key][title]
     ]
     assert not differ, f"{quoted.page} quotes {rel(source)} wrongly:\n" + "\n".join(differ)
     errors = bold_errors(page)

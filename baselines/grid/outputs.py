@@ -120,13 +120,55 @@ def _coverage_cell(values: Sequence[float] | None, seeds: list[int]) -> str:
     return f"{med:.1f} ({q3 - q1:.1f})"
 
 
+def _by_seed_lines(
+    heading: str,
+    text: str,
+    titles: tuple[str, str],
+    values: Mapping[tuple[str, str], Mapping[int, float]],
+    envs: Sequence[str],
+    names: Sequence[str],
+    label: Callable[[str], str] = str,
+) -> list[str]:
+    """A ``## heading`` table of each (env, name)'s value at each seed run; ``-``: not run.
+
+    Rows env by env in ``envs`` order, then ``names`` order; one column per seed that any
+    row has. The values the summary table's medians are taken over, for a reader (and a
+    page quoting them) to see every seed.
+    """
+    seeds = sorted({s for by_seed in values.values() for s in by_seed})
+    lines = [
+        "",
+        f"## {heading}",
+        "",
+        text,
+        "",
+        f"| {titles[0]} | {titles[1]} | " + " | ".join(str(s) for s in seeds) + " |",
+        "|" + "---|" * (len(seeds) + 2),
+    ]
+    for env in envs:
+        for name in names:
+            by_seed = values.get((env, name))
+            if not by_seed:
+                continue
+            cells = [f"{by_seed[s]:.1f}" if s in by_seed else "-" for s in seeds]
+            lines.append(
+                f"| {ENV_TITLES.get(env, env)} | {label(name)} | " + " | ".join(cells) + " |"
+            )
+    return lines
+
+
 def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> str:
-    """Table 1 of the paper from the collect records, with the paper's numbers beside."""
+    """Table 1 of the paper from the collect records, with the paper's numbers beside.
+
+    Then a "By seed" table of every record's coverage (:func:`_by_seed_lines`).
+    """
     by_cell: dict[tuple[str, str], list[float]] = {}
+    by_seed: dict[tuple[str, str], dict[int, float]] = {}
     steps: set[int] = set()
     for r in records:
         if r.get("coverage") is not None:
             by_cell.setdefault((r["env"], r["collector"]), []).append(float(r["coverage"]))
+            by_seed.setdefault((r["env"], r["collector"]), {})[int(r["seed"])] = r["coverage"]
             steps.add(int(r["steps"]))
     envs = sorted({env for env, _ in by_cell}, key=_env_order)
     n_steps = ", ".join(f"{s:,}" for s in sorted(steps)) or "?"
@@ -164,6 +206,15 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
     others = sorted(present - set(TABLE_COLUMNS) - set(extra))
     if others:
         lines += ["", f"Other collectors (not in the table): {', '.join(others)}."]
+    lines += _by_seed_lines(
+        "By seed",
+        "Each dataset's coverage (%), by seed; `-`: not run.",
+        ("Environment", "collector"),
+        by_seed,
+        envs,
+        [*TABLE_COLUMNS, *extra, *others],
+        lambda c: COLLECTOR_TITLES.get(c, c),
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -241,6 +292,8 @@ listed follows them, never dropped."""
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """The final evaluation return of each (env, method): median (25-75 %) over seeds.
 
+    Then a "By seed" table of each seed's final return (:func:`_by_seed_lines`).
+
     Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of quartiles.
 
     "Final" is each seed's last evaluation: after the online budget for the direct
@@ -286,6 +339,15 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             q1, med, q3 = _quartiles(values)
             cells.append(f"{med:.1f} ({q1:.1f} to {q3:.1f})")
         lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
+    finals = {key: {s: v for s, (_, v) in seeds.items()} for key, seeds in last.items()}
+    lines += _by_seed_lines(
+        "By seed",
+        "Each seed's last evaluation return; `-`: not run.",
+        ("env", "method"),
+        finals,
+        envs,
+        methods,
+    )
     return "\n".join(lines) + "\n"
 
 

@@ -855,22 +855,39 @@ def test_reward_adaptive_pps_collector(tmp_path):
 
 
 def test_coverage_table_cells_median_iqr_and_one_seed():
-    """Table 1 cells against numpy's percentiles; a one-seed cell shows no IQR of 0."""
+    """Table 1 cells against numpy's percentiles; a one-seed cell shows no IQR of 0.
+
+    Its "By seed" table gives every record's coverage in its seed's column.
+    """
     import numpy as np
 
     pps = [94.0, 94.6, 93.1, 95.2, 94.3]
     records = [
-        {"env": "DoubleIntegrator", "collector": "pps", "coverage": v, "steps": 100_000}
-        for v in pps
-    ] + [{"env": "DoubleIntegrator", "collector": "sac", "coverage": 21.04, "steps": 100_000}]
+        {"env": "DoubleIntegrator", "collector": "pps", "seed": s, "coverage": v, "steps": 100_000}
+        for s, v in enumerate(pps)
+    ] + [
+        {
+            "env": "DoubleIntegrator",
+            "collector": "sac",
+            "seed": 7,
+            "coverage": 21.04,
+            "steps": 100_000,
+        }
+    ]
     md = coverage_markdown(records, PRESETS["paper"])
     q25, q50, q75 = np.percentile(pps, [25, 50, 75])
-    row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
-    cells = [c.strip() for c in row.strip("|").split("|")]
+    rows = [line for line in md.splitlines() if line.startswith("| 1D Double Integrator")]
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
     assert cells[1] == "-"  # DDPG: no record
     assert cells[3] == "21.0 (1 seed)"
     assert cells[5] == f"{q50:.1f} ({q75 - q25:.1f})"
     assert cells[-1] == "1/5"
+    by_seed = md[md.index("## By seed") :].splitlines()
+    assert "| Environment | collector | 0 | 1 | 2 | 3 | 4 | 7 |" in by_seed
+    assert rows[1:] == [  # the table's collector order: SAC before PPS
+        "| 1D Double Integrator | SAC | - | - | - | - | - | 21.0 |",
+        "| 1D Double Integrator | PPS | 94.0 | 94.6 | 93.1 | 95.2 | 94.3 | - |",
+    ]
 
 
 @pytest.mark.parametrize(
@@ -913,8 +930,10 @@ def test_returns_table_ignores_rows_without_a_return():
         ]
     ]
     md = returns_markdown(rows, PRESETS["paper"])
-    row = next(line for line in md.splitlines() if line.startswith("| 1D Double Integrator"))
-    assert row == "| 1D Double Integrator | 242.2 (2 seeds: 174.0, 310.5) |"
+    rows = [line for line in md.splitlines() if line.startswith("| 1D Double Integrator")]
+    assert rows[0] == "| 1D Double Integrator | 242.2 (2 seeds: 174.0, 310.5) |"
+    assert "| env | method | 0 | 1 |" in md  # by seed: seed 2, of no return, has no column
+    assert rows[1:] == ["| 1D Double Integrator | PPS | 310.5 | 174.0 |"]
 
 
 def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path):
