@@ -162,14 +162,14 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
 
     Then a "By seed" table of every record's coverage (:func:`_by_seed_lines`).
     """
-    by_cell: dict[tuple[str, str], list[float]] = {}
     by_seed: dict[tuple[str, str], dict[int, float]] = {}
     steps: set[int] = set()
     for r in records:
         if r.get("coverage") is not None:
-            by_cell.setdefault((r["env"], r["collector"]), []).append(float(r["coverage"]))
-            by_seed.setdefault((r["env"], r["collector"]), {})[int(r["seed"])] = r["coverage"]
+            per_seed = by_seed.setdefault((r["env"], r["collector"]), {})
+            per_seed[int(r["seed"])] = float(r["coverage"])
             steps.add(int(r["steps"]))
+    by_cell = {key: list(values.values()) for key, values in by_seed.items()}
     envs = sorted({env for env, _ in by_cell}, key=_env_order)
     n_steps = ", ".join(f"{s:,}" for s in sorted(steps)) or "?"
     present = {c for _, c in by_cell}
