@@ -1,0 +1,128 @@
+"""Copy the committed results tables into the pages that quote them.
+
+``tests/test_docs.py`` checks that every table listed in its ``QUOTED_TABLES`` equals,
+cell for cell, the committed ``baselines/results/<dir>/coverage.md`` or ``returns.md``
+it quotes, and that a table's bold cells are each row's best medians. After a grid run
+changes those files, this rewrites the quoted tables from them so that nobody copies
+numbers by hand::
+
+    .venv/bin/python -m tests.sync_quoted_tables          # rewrite the pages
+    .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale
+
+A page keeps its own header row (its column titles, renamed ones included) and its
+choice of columns; its rows become the committed table's rows, in their order. A page
+table that bolds anything gets each row's best median bolded again (the rule that
+``bold_errors`` checks); one that bolds nothing stays plain. The prose around the
+tables is left to the person who runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+from tests.test_docs import (
+    QUOTED_TABLES,
+    ROOT,
+    Quoted,
+    _key_columns,
+    _leading_number,
+    markdown_tables,
+)
+
+_FENCE = re.compile(r"^\s*(```|~~~)")
+_NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)")
+
+
+def table_spans(lines: list[str], heading: str) -> list[tuple[int, int]]:
+    """``(start, end)`` line indices of each table under the first ``heading`` section.
+
+    The section ends at the next heading of its level or above, as in
+    ``tests.test_docs.section_lines``; lines in code fences are neither tables nor headings.
+    """
+    level = len(heading) - len(heading.lstrip("#"))
+    spans: list[tuple[int, int]] = []
+    inside = in_fence = False
+    start = None
+    for i, line in enumerate([*lines, ""]):
+        if _FENCE.match(line):
+            in_fence = not in_fence
+        is_table = not in_fence and line.startswith("|")
+        if start is not None and not is_table:
+            spans.append((start, i))
+            start = None
+        if in_fence:
+            continue
+        m = re.match(r"^(#+) ", line)
+        if inside and m and len(m.group(1)) <= level:
+            break
+        if not inside:
+            inside = line.startswith(heading)
+            continue
+        if is_table and start is None:
+            start = i
+    return spans
+
+
+def _bold_best(header: list[str], row: list[str]) -> list[str]:
+    """``row`` with the leading number of each of its best medians in bold."""
+    ours = [i for i, t in enumerate(header) if i and "(paper)" not in t and t != "seeds"]
+    values = {i: _leading_number(row[i]) for i in ours}
+    best = max((v for v in values.values() if v is not None), default=None)
+    bold = {i for i, v in values.items() if v is not None and v == best}
+    return [_NUMBER.sub(r"**\1**", c, count=1) if i in bold else c for i, c in enumerate(row)]
+
+
+def rendered(quoted: Quoted, page_table: list[list[str]], page_header_line: str) -> list[str]:
+    """The lines of the page's table rebuilt from the committed one it quotes."""
+    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
+    committed = markdown_tables(source.read_text(encoding="utf-8").splitlines())
+    committed = committed[quoted.source_index]
+    renames = dict(quoted.renames)
+    titles = [renames.get(t, t) for t in page_table[0]]
+    n_key = _key_columns(committed[0])
+    columns = list(range(n_key)) + [committed[0].index(t) for t in titles[n_key:]]
+    bold = any("**" in c for row in page_table[1:] for c in row)
+    out = [page_header_line, "|" + "---|" * len(titles)]
+    for row in committed[1:]:
+        cells = [row[i] for i in columns]
+        if bold:
+            cells = _bold_best(page_table[0], cells)
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def synced(page: Path, text: str | None = None) -> str:
+    """The text of ``page`` (or ``text``, given as its text) with its quoted tables rebuilt."""
+    if text is None:
+        text = page.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    for quoted in QUOTED_TABLES:
+        if ROOT / quoted.page != page:
+            continue
+        start, end = table_spans(lines, quoted.heading)[quoted.index]
+        table = markdown_tables(lines[start:end])[0]
+        lines[start:end] = rendered(quoted, table, lines[start])
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tests.sync_quoted_tables")
+    parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if stale")
+    args = parser.parse_args(argv)
+    stale = []
+    for page in sorted({ROOT / q.page for q in QUOTED_TABLES}):
+        text = synced(page)
+        if text != page.read_text(encoding="utf-8"):
+            stale.append(page.relative_to(ROOT).as_posix())
+            if not args.check:
+                page.write_text(text, encoding="utf-8")
+    verb = "stale" if args.check else "rewritten"
+    print(f"{verb}: {', '.join(stale)}" if stale else "all quoted tables are current")
+    return 1 if stale and args.check else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""The table-sync tool rebuilds exactly what ``tests/test_docs.py`` checks."""
+
+from __future__ import annotations
+
+from tests.sync_quoted_tables import main, synced, table_spans
+from tests.test_docs import QUOTED_TABLES, ROOT
+
+PAGE = ROOT / "docs" / "reproduction.md"
+
+
+def test_it_leaves_the_committed_pages_as_they_are() -> None:
+    for page in sorted({ROOT / q.page for q in QUOTED_TABLES}):
+        assert synced(page) == page.read_text(encoding="utf-8"), page
+    assert main(["--check"]) == 0
+
+
+def test_it_rebuilds_a_stale_cell_and_a_wrong_bold() -> None:
+    text = PAGE.read_text(encoding="utf-8")
+    row = next(
+        line
+        for line in text.splitlines()
+        if line.startswith("| 1D Double Integrator | ") and "**" in line
+    )
+    damaged = text.replace(row, row.replace("**", ""), 1)
+    by_seed = next(
+        line for line in text.splitlines() if line.startswith("| 1D Double Integrator | PPS | ")
+    )
+    cells = by_seed.split(" | ")
+    cells[2] = "0.0"
+    damaged = damaged.replace(by_seed, " | ".join(cells), 1)
+    assert damaged != text
+    assert synced(PAGE, damaged) == text
+
+
+def test_table_spans_skip_code_fences_and_end_at_the_next_heading() -> None:
+    lines = ["## A", "```", "| not a table |", "# not a heading", "```", "| t1 |", "|---|"]
+    lines += ["", "### A.1", "| t2 |", "## B", "| t3 |"]
+    assert table_spans(lines, "## A") == [(5, 7), (9, 10)]
+    assert table_spans(lines, "### A.1") == [(9, 10)]
+    assert table_spans(lines, "## C") == []
