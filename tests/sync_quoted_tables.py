@@ -10,7 +10,8 @@ numbers by hand::
     .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale
 
 A page keeps its own header row (its column titles, renamed ones included) and its
-choice of columns; its rows become the committed table's rows, in their order. A page
+choice of columns, but for a "By seed" table a seed's column that the committed table
+fills is added; its rows become the committed table's rows, in their order. A page
 table that bolds anything gets each row's best median bolded again (the rule that
 ``bold_errors`` checks); one that bolds nothing stays plain. The prose around the
 tables is left to the person who runs it.
@@ -27,6 +28,7 @@ from tests.test_docs import (
     QUOTED_TABLES,
     ROOT,
     Quoted,
+    _has_values,
     _key_columns,
     _leading_number,
     markdown_tables,
@@ -84,12 +86,23 @@ def rendered(quoted: Quoted, page_table: list[list[str]], page_header_line: str)
     titles = [renames.get(t, t) for t in page_table[0]]
     n_key = _key_columns(committed[0])
     columns = list(range(n_key)) + [committed[0].index(t) for t in titles[n_key:]]
+    header = page_table[0]
+    if n_key == 2:  # a by-seed table: add the seeds that have run since
+        added = [
+            j
+            for j, t in enumerate(committed[0])
+            if j >= n_key and j not in columns and _has_values(committed, j)
+        ]
+        if added:
+            columns = sorted([*columns, *added])
+            header = header[:n_key] + [committed[0][j] for j in columns[n_key:]]
+            page_header_line = "| " + " | ".join(header) + " |"
     bold = any("**" in c for row in page_table[1:] for c in row)
-    out = [page_header_line, "|" + "---|" * len(titles)]
+    out = [page_header_line, "|" + "---|" * len(columns)]
     for row in committed[1:]:
         cells = [row[i] for i in columns]
         if bold:
-            cells = _bold_best(page_table[0], cells)
+            cells = _bold_best(header, cells)
         out.append("| " + " | ".join(cells) + " |")
     return out
 

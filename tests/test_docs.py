@@ -27,7 +27,8 @@
 - docs/api.md equals what ``python -m tests.gen_api`` generates now.
 - Every results table a page quotes (:data:`QUOTED_TABLES`) equals, cell for cell, the
   committed ``baselines/results/<dir>/coverage.md`` or ``returns.md`` it comes from
-  (bold aside), and where a table bolds, the bold cells of a row are its best medians.
+  (bold aside), and where a table bolds, the bold cells of a row are its best medians;
+  a "By seed" table leaves out no seed that has run.
 """
 
 from __future__ import annotations
@@ -654,6 +655,11 @@ def section_lines(path: Path, heading: str) -> list[str]:
     return []
 
 
+def _has_values(table: list[list[str]], column: int) -> bool:
+    """Whether a column of ``table`` (header row first) holds anything but ``-``."""
+    return any(row[column] != "-" for row in table[1:])
+
+
 def _leading_number(cell: str) -> float | None:
     m = re.match(r"^\**(-?\d+(?:\.\d+)?)", cell)
     return float(m.group(1)) if m else None
@@ -703,6 +709,11 @@ def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
     titles = [renames.get(t, t) for t in page[0]]
     missing = [t for t in titles[n_key:] if t not in committed[0]]
     assert not missing, f"{quoted.page}: columns {missing} are not in {rel(source)}"
+    if n_key == 2:  # a by-seed table: a seed that ran is on the page
+        left_out = [
+            t for j, t in enumerate(committed[0]) if t not in titles and _has_values(committed, j)
+        ]
+        assert not left_out, f"{quoted.page}: leaves out the seeds {left_out} of {rel(source)}"
     rows = {
         " / ".join(row[:n_key]): dict(zip(committed[0], row, strict=True)) for row in committed[1:]
     }

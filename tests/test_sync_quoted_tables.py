@@ -38,3 +38,17 @@ def test_table_spans_skip_code_fences_and_end_at_the_next_heading() -> None:
     assert table_spans(lines, "## A") == [(5, 7), (9, 10)]
     assert table_spans(lines, "### A.1") == [(9, 10)]
     assert table_spans(lines, "## C") == []
+
+
+def test_it_adds_a_seed_column_the_committed_table_fills() -> None:
+    text = PAGE.read_text(encoding="utf-8")
+    header = "| env | method | 0 | 1 | 2 | 3 | 4 |"
+    assert text.count(header) == 1
+    lines = text.splitlines()
+    start = lines.index(header)
+    end = next(i for i in range(start, len(lines)) if not lines[i].startswith("|"))
+    shrunk = [*lines[:start], *[line.rsplit(" | ", 1)[0] + " |" for line in lines[start:end]]]
+    shrunk[start + 1] = "|---|---|---|---|---|---|"
+    damaged = "\n".join([*shrunk, *lines[end:]]) + "\n"
+    assert "| env | method | 0 | 1 | 2 | 3 |\n" in damaged
+    assert synced(PAGE, damaged) == text
