@@ -458,8 +458,15 @@ def summarise_coverage(
     Returns:
         ``{env: {collector: (median, q25, q75, n_seeds)}}`` (collectors lower-cased).
     """
+    return _coverage_stats(_coverage_values(rows))
+
+
+def _coverage_stats(
+    values: Mapping[str, Mapping[str, list[float]]],
+) -> dict[str, dict[str, tuple[float, float, float, int]]]:
+    """:func:`summarise_coverage` of the values :func:`_coverage_values` gathered."""
     out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
-    for env, by_collector in _coverage_values(rows).items():
+    for env, by_collector in values.items():
         out[env] = {}
         for collector, v in by_collector.items():
             q25, q75 = np.percentile(v, [25, 75])
@@ -516,8 +523,8 @@ def plot_coverage_heatmap(
     rows = read_rows(coverage_csv, COVERAGE_COLUMNS)
     if not rows:
         raise ValueError(f"{coverage_csv}: no rows")
-    stats = summarise_coverage(rows)
     values = _coverage_values(rows)
+    stats = _coverage_stats(values)
     envs = _ordered_envs(rows)
     collectors = _ordered((str(r["collector"]).lower() for r in rows), COLLECTOR_ORDER)
     iqr = PAPER_COVERAGE_IQR if paper is None else None
