@@ -42,13 +42,11 @@ def test_table_spans_skip_code_fences_and_end_at_the_next_heading() -> None:
 
 def test_it_adds_a_seed_column_the_committed_table_fills() -> None:
     text = PAGE.read_text(encoding="utf-8")
-    header = "| env | method | 0 | 1 | 2 | 3 | 4 |"
-    assert text.count(header) == 1
     lines = text.splitlines()
-    start = lines.index(header)
+    start = next(i for i, line in enumerate(lines) if line.startswith("| env | method | 0 | 1 |"))
     end = next(i for i in range(start, len(lines)) if not lines[i].startswith("|"))
-    shrunk = [*lines[:start], *[line.rsplit(" | ", 1)[0] + " |" for line in lines[start:end]]]
-    shrunk[start + 1] = "|---|---|---|---|---|---|"
-    damaged = "\n".join([*shrunk, *lines[end:]]) + "\n"
-    assert "| env | method | 0 | 1 | 2 | 3 |\n" in damaged
+    shrunk = [line.rsplit(" | ", 1)[0] + " |" for line in lines[start:end]]
+    shrunk[1] = "|" + "---|" * (lines[start].count("|") - 2)
+    damaged = "\n".join([*lines[:start], *shrunk, *lines[end:]]) + "\n"
+    assert damaged != text and lines[start] not in damaged.splitlines()
     assert synced(PAGE, damaged) == text
