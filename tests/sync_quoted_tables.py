@@ -30,50 +30,34 @@ from tests.test_docs import (
     Quoted,
     _has_values,
     _key_columns,
-    _leading_number,
+    best_medians,
+    bolds,
     markdown_tables,
+    section,
 )
 
-_FENCE = re.compile(r"^\s*(```|~~~)")
 _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)")
 
 
 def table_spans(lines: list[str], heading: str) -> list[tuple[int, int]]:
-    """``(start, end)`` line indices of each table under the first ``heading`` section.
+    """``(start, end)`` line indices of each table in the section ``heading`` opens.
 
-    The section ends at the next heading of its level or above, as in
-    ``tests.test_docs.section_lines``; lines in code fences are neither tables nor headings.
+    The section is the one ``tests.test_docs.section_lines`` reads (code fences left out).
     """
-    level = len(heading) - len(heading.lstrip("#"))
     spans: list[tuple[int, int]] = []
-    inside = in_fence = False
-    start = None
-    for i, line in enumerate([*lines, ""]):
-        if _FENCE.match(line):
-            in_fence = not in_fence
-        is_table = not in_fence and line.startswith("|")
-        if start is not None and not is_table:
-            spans.append((start, i))
-            start = None
-        if in_fence:
+    for number, line in section(lines, heading):
+        if not line.startswith("|"):
             continue
-        m = re.match(r"^(#+) ", line)
-        if inside and m and len(m.group(1)) <= level:
-            break
-        if not inside:
-            inside = line.startswith(heading)
-            continue
-        if is_table and start is None:
-            start = i
+        if spans and spans[-1][1] == number - 1:
+            spans[-1] = (spans[-1][0], number)
+        else:
+            spans.append((number - 1, number))
     return spans
 
 
 def _bold_best(header: list[str], row: list[str]) -> list[str]:
     """``row`` with the leading number of each of its best medians in bold."""
-    ours = [i for i, t in enumerate(header) if i and "(paper)" not in t and t != "seeds"]
-    values = {i: _leading_number(row[i]) for i in ours}
-    best = max((v for v in values.values() if v is not None), default=None)
-    bold = {i for i, v in values.items() if v is not None and v == best}
+    bold = best_medians(header, row)
     return [_NUMBER.sub(r"**\1**", c, count=1) if i in bold else c for i, c in enumerate(row)]
 
 
@@ -97,7 +81,7 @@ def rendered(quoted: Quoted, page_table: list[list[str]], page_header_line: str)
             columns = sorted([*columns, *added])
             header = header[:n_key] + [committed[0][j] for j in columns[n_key:]]
             page_header_line = "| " + " | ".join(header) + " |"
-    bold = any("**" in c for row in page_table[1:] for c in row)
+    bold = bolds(page_table)
     out = [page_header_line, "|" + "---|" * len(columns)]
     for row in committed[1:]:
         cells = [row[i] for i in columns]

@@ -138,8 +138,13 @@ def written_pages() -> list[Path]:
 
 def prose_lines(path: Path) -> Iterator[tuple[int, str | None]]:
     """A page's lines outside code fences, numbered from 1; ``(n, None)`` at each fence."""
+    return _prose(path.read_text(encoding="utf-8").splitlines())
+
+
+def _prose(lines: list[str]) -> Iterator[tuple[int, str | None]]:
+    """:func:`prose_lines` of a page given as its lines."""
     in_fence = False
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for number, line in enumerate(lines, start=1):
         if _FENCE.match(line):
             in_fence = not in_fence
             yield number, None
@@ -643,15 +648,23 @@ def section_lines(path: Path, heading: str) -> list[str]:
     The section ends at the next heading of its level or above; ``[]`` if there is none.
     Code fences are left out (:func:`prose_lines`), so a ``# comment`` in one is no heading.
     """
+    return [line for _, line in section(path.read_text(encoding="utf-8").splitlines(), heading)]
+
+
+def section(lines: list[str], heading: str) -> list[tuple[int, str]]:
+    """:func:`section_lines` of a page given as its lines, each with its line number.
+
+    A fence line is ``""`` (it ends a table); the lines inside fences are left out.
+    """
     level = len(heading) - len(heading.lstrip("#"))
-    lines = [line or "" for _, line in prose_lines(path)]
-    for i, line in enumerate(lines):
+    numbered = [(n, line or "") for n, line in _prose(lines)]
+    for i, (_, line) in enumerate(numbered):
         if line.startswith(heading):
-            for j in range(i + 1, len(lines)):
-                m = re.match(r"^(#+) ", lines[j])
+            for j in range(i + 1, len(numbered)):
+                m = re.match(r"^(#+) ", numbered[j][1])
                 if m and len(m.group(1)) <= level:
-                    return lines[i + 1 : j]
-            return lines[i + 1 :]
+                    return numbered[i + 1 : j]
+            return numbered[i + 1 :]
     return []
 
 
@@ -665,20 +678,34 @@ def _leading_number(cell: str) -> float | None:
     return float(m.group(1)) if m else None
 
 
+def bolds(table: list[list[str]]) -> bool:
+    """Whether a table (header row first) bolds any cell past its first column."""
+    return any("**" in c for row in table[1:] for c in row[1:])
+
+
+def _our_columns(header: list[str]) -> list[int]:
+    """This reproduction's median columns: not the row's name, the paper's, or ``seeds``."""
+    return [i for i, t in enumerate(header) if i and "(paper)" not in t and t != "seeds"]
+
+
+def best_medians(header: list[str], row: list[str]) -> set[int]:
+    """Indices of the cells of ``row`` that hold its best median (:func:`_our_columns`)."""
+    values = {i: _leading_number(row[i]) for i in _our_columns(header)}
+    best = max((v for v in values.values() if v is not None), default=None)
+    return {i for i, v in values.items() if v is not None and v == best}
+
+
 def bold_errors(table: list[list[str]]) -> list[str]:
     """Rows whose bold cells are not their best medians (``[]`` if nothing is bold).
 
-    The medians compared are this reproduction's columns: not the paper's, not ``seeds``.
+    The best medians are :func:`best_medians`; only this reproduction's columns count.
     """
-    if not any("**" in c for row in table[1:] for c in row[1:]):
+    if not bolds(table):
         return []
-    ours = [i for i, t in enumerate(table[0]) if i and "(paper)" not in t and t != "seeds"]
     errors = []
     for row in table[1:]:
-        values = {i: _leading_number(row[i]) for i in ours}
-        best = max((v for v in values.values() if v is not None), default=None)
-        bold = {i for i in ours if row[i].startswith("**")}
-        want = {i for i, v in values.items() if v is not None and v == best}
+        bold = {i for i in _our_columns(table[0]) if row[i].startswith("**")}
+        want = best_medians(table[0], row)
         if bold != want:
             names = table[0]
             errors.append(
