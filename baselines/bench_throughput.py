@@ -19,16 +19,27 @@ Plain script (no pytest), one torch thread, on this machine:
 Medians of ``--repeats`` runs, all in one process, on ``--env``::
 
     python -m baselines.bench_throughput --repeats 3 --out baselines/results/throughput.md
+
+With ``--concurrency 1 2`` it measures instead what running cells side by side costs,
+as ``baselines.reproduce --workers N`` runs them: the same work (``d3rlpy-sac`` updates
+on a PPS dataset, the SAC collector's env steps) in 1 and in 2 processes at once, each
+on one torch thread and started together, and the total rate beside one process's in
+the same run::
+
+    python -m baselines.bench_throughput --concurrency 1 2 --repeats 3 \
+        --out baselines/results/throughput_concurrency.md
 """
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import platform
 import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from baselines.cli_common import OneLineParser, emit, positive_int
 
@@ -81,19 +92,24 @@ def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
     return 2 * n**3 * count / (time.perf_counter() - start) / 1e9
 
 
-def bench_collector(algo: str, env: str, steps: int) -> float:
-    """Env steps/s of one :func:`baselines.collect.collect` call."""
+def bench_collector(algo: str, env: str, steps: int, dataset_id: str | None = None) -> float:
+    """Env steps/s of one :func:`baselines.collect.collect` call.
+
+    Without ``dataset_id`` it writes ``bench/<algo>-v0`` to a temporary Minari root;
+    with one, to the current root (``MINARI_DATASETS_PATH``), for side-by-side runs.
+    """
     from baselines.collect import collect
 
     with tempfile.TemporaryDirectory() as tmp:
-        os.environ["MINARI_DATASETS_PATH"] = tmp
+        if dataset_id is None:
+            os.environ["MINARI_DATASETS_PATH"] = tmp
         start = time.perf_counter()
         collect(
             algo,
             env,
             steps,
             seed=0,
-            dataset_id=f"bench/{algo}-v0",
+            dataset_id=dataset_id or f"bench/{algo}-v0",
             eval_every=steps,
             eval_episodes=1,
             curve_path=Path(tmp) / "curve.csv",
@@ -122,6 +138,139 @@ def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
     return updates / (time.perf_counter() - start)
 
 
+CONCURRENT_TASKS = ("d3rlpy-sac", "sac")
+"""What ``--concurrency`` runs side by side: an offline learner's updates (``learner.update``
+after its setup) and the SAC collector's whole ``collect`` call."""
+
+
+def _concurrent_worker(
+    task: str, work: int, env: str, root: str, barrier: Any, results: Any
+) -> None:
+    """One process of :func:`bench_concurrent`: set up, wait for the others, time ``work``."""
+    import torch
+
+    torch.set_num_threads(1)
+    os.environ["MINARI_DATASETS_PATH"] = root
+    if task == "sac":
+        barrier.wait()
+        results.put(bench_collector(task, env, work, dataset_id=f"bench/sac-{os.getpid()}-v0"))
+        return
+    import minari
+
+    from baselines.offline import make_learner
+
+    model = make_learner(task, minari.load_dataset("bench/pps-v0"), seed=0)
+    model.update(50)
+    barrier.wait()
+    start = time.perf_counter()
+    model.update(work)
+    results.put(work / (time.perf_counter() - start))
+
+
+def bench_concurrent(task: str, jobs: int, work: int, env: str, root: str) -> list[float]:
+    """The rates of ``jobs`` processes doing ``task``'s ``work`` at once (one each).
+
+    The processes are spawned, as the grid's local workers are, and start timing together
+    after their setup (a barrier). ``root``: the Minari root holding ``bench/pps-v0``
+    (the offline learner's data) and taking the collectors' datasets.
+    """
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(jobs), ctx.Queue()
+    procs = [
+        ctx.Process(target=_concurrent_worker, args=(task, work, env, root, barrier, results))
+        for _ in range(jobs)
+    ]
+    for proc in procs:
+        proc.start()
+    try:
+        rates = [results.get(timeout=3600) for _ in procs]
+    finally:
+        for proc in procs:
+            proc.join(timeout=60)
+            if proc.is_alive():
+                proc.terminate()
+    if any(proc.exitcode != 0 for proc in procs):
+        raise RuntimeError(f"a {task} benchmark process failed")
+    return rates
+
+
+def concurrency_markdown(
+    rows: list[tuple[str, str, int, list[list[float]]]], header: str, gflops: float
+) -> str:
+    """The ``--concurrency`` table: per-process and total rates, and total / one process.
+
+    ``rows``: (task, unit, jobs, one list of per-process rates per repeat). The ratio is
+    the median total over the median rate of the task's one-process row of the same run.
+    """
+    alone = {
+        task: statistics.median(r for runs in repeats for r in runs)
+        for task, _, jobs, repeats in rows
+        if jobs == 1
+    }
+    lines = [
+        header,
+        "",
+        f"Single-thread float32 GEMM at 256x256x256 (`torch.mm`): **{gflops:.1f} GFLOP/s**.",
+        "",
+        "| what | unit | processes | per process (median) | totals of the runs | "
+        "total (median) | total / one process |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for task, unit, jobs, repeats in rows:
+        per = statistics.median(r for runs in repeats for r in runs)
+        totals = [sum(runs) for runs in repeats]
+        total = statistics.median(totals)
+        ratio = f"{total / alone[task]:.2f}" if task in alone else "-"
+        lines.append(
+            f"| {task} | {unit} | {jobs} | {per:.1f} | {', '.join(f'{t:.1f}' for t in totals)} "
+            f"| {total:.1f} | {ratio} |"
+        )
+    lines += [
+        "",
+        "Each process runs on one torch thread, as a grid worker does, and all start timing "
+        "together. A total / one process near the number of processes means side-by-side "
+        "cells cost no extra wall time each; near 1, they share one core's worth of work "
+        "and `--workers 2` only halves each cell's speed.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _main_concurrency(args: Any) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    from pps_explore import PlannerExplorer, make_env
+
+    gflops = statistics.median(gemm_gflops() for _ in range(3))
+    rows: list[tuple[str, str, int, list[list[float]]]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["MINARI_DATASETS_PATH"] = tmp
+        PlannerExplorer(make_env(args.env)).collect(20_000, "bench/pps-v0")
+        for task in CONCURRENT_TASKS:
+            unit, work = (
+                ("env steps/s", args.collector_steps)
+                if task == "sac"
+                else ("updates/s", args.updates)
+            )
+            for jobs in args.concurrency:
+                repeats = [
+                    bench_concurrent(task, jobs, work, args.env, tmp) for _ in range(args.repeats)
+                ]
+                rows.append((task, unit, jobs, repeats))
+    header = "\n".join(
+        [
+            f"# Side-by-side cells ({args.env})",
+            "",
+            f"`python -m baselines.bench_throughput --env {args.env} --concurrency "
+            f"{' '.join(map(str, args.concurrency))} --collector-steps {args.collector_steps} "
+            f"--updates {args.updates} --repeats {args.repeats}` ({time.strftime('%Y-%m-%d')}; "
+            f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, torch "
+            f"{torch.__version__}). Medians of {args.repeats} runs per row.",
+        ]
+    )
+    emit(concurrency_markdown(rows, header, gflops), args.out)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the benchmark and print (or write) the Markdown table."""
     parser = OneLineParser(prog="python -m baselines.bench_throughput", description=__doc__)
@@ -129,8 +278,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--collector-steps", type=positive_int, default=2000)
     parser.add_argument("--updates", type=positive_int, default=1000)
     parser.add_argument("--repeats", type=positive_int, default=3)
+    parser.add_argument(
+        "--concurrency",
+        type=positive_int,
+        nargs="+",
+        default=None,
+        metavar="N",
+        help="measure N processes side by side instead (e.g. 1 2)",
+    )
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    if args.concurrency is not None:
+        _main_concurrency(args)
+        return
 
     import torch
 
