@@ -128,7 +128,9 @@ def run_cells(
     run here (``report.busy``), and one that ``finished`` says is done once its lock is taken
     (default :func:`~baselines.grid.cells.is_finished`: another invocation finished it since the
     to-do list was made) is skipped. Every ``progress_every`` seconds (``None`` or 0: never) each
-    running cell gets a line on how far it is (:func:`baselines.cell_progress.progress_line`).
+    running cell gets a line on how far it is (:func:`baselines.cell_progress.progress_line`), and
+    each finished one a line with its wall time beside its estimate (their ratio: above 1, the
+    cell took longer than estimated), so that a run shows how far the estimates hold here.
 
     Returns:
         The results of the cells that finished.
@@ -202,9 +204,11 @@ def run_cells(
                     extra = f", coverage {result['coverage']:.1f} %"
                 elif "final_return" in result:
                     extra = f", final return {result['final_return']:.4g}"
+                wall_s = float(result.get("wall_s", 0.0))
                 say(
-                    f"[{title} {n_done}/{len(cells)}] {cell.label} done in "
-                    f"{result.get('wall_s', 0.0):.1f} s{extra}"
+                    f"[{title} {n_done}/{len(cells)}] {cell.label} done in {wall_s:.1f} s "
+                    f"(estimated {minutes_text(secs[cell])}, measured/estimated "
+                    f"{wall_s / secs[cell]:.2f}){extra}"
                 )
     finally:
         for lock in locks.values():

@@ -187,6 +187,14 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert len(done) == 1 and "offline DoubleIntegrator/sac-s0--d3rlpy-sac" in done[0]
     measured = json.loads((out / "run.json").read_text())["machine"]
     assert 0.05 <= measured["speed"] <= 20 and not measured["speed_given"]
+    wall, minutes, ratio = re.search(  # the cell's wall time beside its estimate
+        r"done in ([0-9.]+) s \(estimated (<1 min|~\d+ min), measured/estimated ([0-9.]+)\)",
+        done[0],
+    ).groups()
+    cell = Cell("offline", "DoubleIntegrator", "sac", 0, "d3rlpy-sac")
+    estimate = cell_seconds(PRESETS["smoke"], cell, measured["speed"])
+    assert minutes == minutes_text(estimate)
+    assert float(ratio) == pytest.approx(float(wall) / estimate, abs=0.01)
     assert curve.read_bytes() == old_curve  # same seed, same curve
     assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
     others = {p: m for p, m in mtimes.items() if p != curve}
