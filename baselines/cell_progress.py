@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from baselines.atomic import atomic_write_text
+from baselines.atomic import atomic_write_text, read_json
 
 __all__ = [
     "PROGRESS_DIR",
@@ -133,10 +133,12 @@ class ProgressWriter:
 
 def read_progress(path: Path) -> Progress | None:
     """The progress in ``path``; ``None`` where there is none (or it cannot be read)."""
+    data = read_json(path)
+    if not isinstance(data, dict):
+        return None
     try:
-        data = json.loads(path.read_text())
         return Progress(**data)
-    except (OSError, ValueError, TypeError):
+    except TypeError:  # another version's fields
         return None
 
 
