@@ -26,8 +26,8 @@ on a PPS dataset, the SAC collector's env steps) in 1 and in 2 processes at once
 on one torch thread and started together, and the total rate beside one process's in
 the same run::
 
-    python -m baselines.bench_throughput --concurrency 1 2 --repeats 3 \
-        --out baselines/results/throughput_concurrency.md
+    python -m baselines.bench_throughput --concurrency 1 2 --collector-steps 1000 \
+        --repeats 3 --out baselines/results/throughput_concurrency.md
 """
 
 from __future__ import annotations
