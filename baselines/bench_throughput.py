@@ -38,6 +38,7 @@ import platform
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -117,8 +118,13 @@ def bench_collector(algo: str, env: str, steps: int, dataset_id: str | None = No
         return steps / (time.perf_counter() - start)
 
 
-def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
+def bench_learner(
+    learner: str, dataset_id: str, updates: int, ready: Callable[[], Any] | None = None
+) -> float:
     """Updates/s of ``learner.update`` (after 50 warm-up updates).
+
+    ``ready``, if given, is called between the warm-up and the timing: the side-by-side
+    runs (:func:`bench_concurrent`) wait there for each other.
 
     ``learner`` ``d3rlpy-sac/buffer`` is ``d3rlpy-sac`` drawing its batches with d3rlpy's
     own ``ReplayBuffer.sample_transition_batch`` instead of
@@ -133,6 +139,8 @@ def bench_learner(learner: str, dataset_id: str, updates: int) -> float:
     if sampler == "buffer":
         model.sampler = model.buffer  # the d3rlpy ReplayBuffer itself
     model.update(50)
+    if ready is not None:
+        ready()
     start = time.perf_counter()
     model.update(updates)
     return updates / (time.perf_counter() - start)
@@ -155,16 +163,7 @@ def _concurrent_worker(
         barrier.wait()
         results.put(bench_collector(task, env, work, dataset_id=f"bench/sac-{os.getpid()}-v0"))
         return
-    import minari
-
-    from baselines.offline import make_learner
-
-    model = make_learner(task, minari.load_dataset("bench/pps-v0"), seed=0)
-    model.update(50)
-    barrier.wait()
-    start = time.perf_counter()
-    model.update(work)
-    results.put(work / (time.perf_counter() - start))
+    results.put(bench_learner(task, "bench/pps-v0", work, ready=barrier.wait))
 
 
 def bench_concurrent(task: str, jobs: int, work: int, env: str, root: str) -> list[float]:
