@@ -78,8 +78,9 @@ Resuming: every cell's output is written atomically (temporary file, then ``os.r
 cell is finished when its file exists (collect: its JSON and, for ``ddpg``/``sac``, its direct
 curve; offline: its curve CSV). A rerun skips finished cells ("N of M cells already finished,
 skipped"); ``--describe`` with ``--preset`` (and the same ``--envs``, ``--seeds``, ``--collectors``,
-``--stage``) says beforehand what is finished and what the rest would cost
-(:func:`~baselines.grid.estimates.describe_progress`). Progress: each stage prints its cell count
+``--stage``) says beforehand what is finished and what the rest would cost, at the rates below
+and at the pace the finished cells kept (:func:`~baselines.grid.estimates.describe_progress`,
+:func:`~baselines.grid.estimates.measured_paces`). Progress: each stage prints its cell count
 and estimated wall time (:func:`~baselines.grid.estimates.schedule_seconds` of the rates below),
 each cell a line when it starts (with its estimate) and one when it is done (with its wall time),
 and every ``--progress-every`` minutes (default 10; 0: never) each running cell a line on how far it

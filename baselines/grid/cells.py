@@ -17,6 +17,7 @@ __all__ = [
     "direct_curve_path",
     "env_slug",
     "error_path",
+    "finished_cells",
     "is_finished",
     "offline_cells",
     "offline_curve_path",
@@ -125,3 +126,27 @@ def is_finished(out: Path, cell: Cell) -> bool:
     if not path.is_file():
         return False
     return cell.collector in PPS_SAMPLERS or direct_curve_path(out, cell).is_file()
+
+
+_CELL_FILE = re.compile(r"^(?P<collector>[a-z0-9_-]+?)-s(?P<seed>\d+)(?:--(?P<learner>.+))?$")
+
+
+def finished_cells(out: Path) -> list[Cell]:
+    """Every finished cell whose files are in ``out``, of whatever envs, seeds and collectors.
+
+    Collect cells from ``cells/collect/<env>/*.json``, offline cells from
+    ``curves/<env>/*--<learner>.csv`` (not ``--direct``), each as :func:`is_finished` says;
+    sorted by stage, env and name.
+    """
+    cells = []
+    for path in (out / "cells" / "collect").glob("*/*.json"):
+        m = _CELL_FILE.match(path.stem)
+        if m is not None and m["learner"] is None:
+            cells.append(Cell("collect", path.parent.name, m["collector"], int(m["seed"])))
+    for path in (out / "curves").glob("*/*.csv"):
+        m = _CELL_FILE.match(path.stem)
+        if m is not None and m["learner"] not in (None, "direct"):
+            cell = Cell("offline", path.parent.name, m["collector"], int(m["seed"]), m["learner"])
+            cells.append(cell)
+    cells = [c for c in cells if is_finished(out, c)]
+    return sorted(cells, key=lambda c: (c.stage, c.env, c.name))

@@ -9,8 +9,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from baselines.atomic import read_json
 from baselines.cell_progress import minutes_text
-from baselines.grid.cells import Cell, collect_cells, is_finished, offline_cells
+from baselines.grid.cells import (
+    Cell,
+    collect_cells,
+    collect_json_path,
+    finished_cells,
+    is_finished,
+    offline_cells,
+    offline_curve_path,
+)
 from baselines.grid.presets import EPISODE_STEPS, PPS_SAMPLERS, Preset, other_configuration
 from baselines.grid.workers import missing_datasets
 from baselines.torch_threads import torch_on_threads
@@ -29,7 +38,9 @@ __all__ = [
     "describe_progress",
     "estimate",
     "machine_speed",
+    "measured_paces",
     "rates_note",
+    "recorded_wall_s",
     "schedule_seconds",
 ]
 
@@ -101,6 +112,61 @@ def _reference_cell_seconds(preset: Preset, cell: Cell) -> float:
     return CELL_SETUP_S + work + _n_evals(preset.collect_steps, preset.eval_every) * episode
 
 
+def _kind(cell: Cell) -> str:
+    """``collect_pps``, ``collect_sb3`` or ``offline``: the estimate's kinds of cell."""
+    if cell.stage == "offline":
+        return "offline"
+    return "collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3"
+
+
+def recorded_wall_s(out: Path, cell: Cell) -> float | None:
+    """The wall time the finished ``cell``'s record in ``out`` gives, ``None`` if none.
+
+    A collect cell's is its JSON's ``wall_s`` (of the collection that made the record: a
+    re-collection that gives the same dataset keeps it); an offline cell's is its learner's
+    ``wall_time_s`` (setup, training, evaluations; not a re-collection of its dataset).
+    """
+    if cell.stage == "offline":
+        record, key = read_json(offline_curve_path(out, cell).with_suffix(".json")), "wall_time_s"
+    else:
+        record, key = read_json(collect_json_path(out, cell)), "wall_s"
+    value = record.get(key) if isinstance(record, dict) else None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        return None
+    return float(value)
+
+
+def measured_paces(preset: Preset, out: Path) -> dict[tuple[str, str], list[float]]:
+    """Measured over estimated time of every finished cell in ``out`` with a recorded time.
+
+    Keyed by (kind, env) (kinds as :class:`Estimate` counts them); each value is a cell's
+    :func:`recorded_wall_s` over its :func:`cell_seconds` at speed 1, that is, how many times
+    the reference machine's estimate it took, on whatever machine ran it. All the finished
+    cells in ``out`` count, not only ``preset``'s envs and seeds (``out`` must hold
+    ``preset``'s configuration: :func:`~baselines.grid.presets.other_configuration`).
+    """
+    paces: dict[tuple[str, str], list[float]] = {}
+    for cell in finished_cells(out):
+        wall_s = recorded_wall_s(out, cell)
+        if wall_s is not None:
+            ratio = wall_s / _reference_cell_seconds(preset, cell)
+            paces.setdefault((_kind(cell), cell.env), []).append(ratio)
+    return paces
+
+
+def _paced_seconds(
+    preset: Preset, cell: Cell, paces: dict[tuple[str, str], list[float]]
+) -> float | None:
+    """``cell``'s estimate at the median pace of its kind and env (else of its kind), or None."""
+    kind = _kind(cell)
+    ratios = paces.get((kind, cell.env)) or [
+        r for (k, _), values in paces.items() if k == kind for r in values
+    ]
+    if not ratios:
+        return None
+    return statistics.median(ratios) * _reference_cell_seconds(preset, cell)
+
+
 def estimate(preset: Preset, speed: float = 1.0) -> Estimate:
     """Worker-seconds of every stage of ``preset``, at the measured rates over ``speed``.
 
@@ -110,11 +176,7 @@ def estimate(preset: Preset, speed: float = 1.0) -> Estimate:
     cells = {"collect_pps": 0, "collect_sb3": 0, "offline": 0}
     secs = dict.fromkeys(cells, 0.0)
     for cell in collect_cells(preset) + offline_cells(preset):
-        key = (
-            "offline"
-            if cell.stage == "offline"
-            else ("collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3")
-        )
+        key = _kind(cell)
         cells[key] += 1
         secs[key] += cell_seconds(preset, cell, speed)
     return Estimate(cells=cells, worker_s=secs)
@@ -202,7 +264,10 @@ def describe_progress(
     the offline stage also the datasets that are not in the local Minari root, which it re-collects
     first (collection is deterministic). The wall time is :func:`schedule_seconds` of each stage on
     ``workers``, the stages one after the other, as :func:`baselines.reproduce.main` runs them.
-    Reads ``out`` and the Minari root; writes nothing.
+    Where finished cells in ``out`` recorded their wall times, a last line gives the same
+    remainder at the pace they kept (:func:`measured_paces`: each cell at the median of its kind
+    and env, else of its kind, else at ``speed``'s rates). Reads ``out`` and the Minari root;
+    writes nothing.
 
     Args:
         preset: The preset with the grid's axes as selected (``--envs`` etc.).
@@ -231,11 +296,18 @@ def describe_progress(
             preset, [c for c in todo if c.collect_cell() not in collect_todo]
         )
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
-    total_s = wall_s = 0.0
+    paces = measured_paces(preset, out)
+    total_s = wall_s = paced_total_s = paced_wall_s = 0.0
+    unpaced = 0
     for name, cells, todo in stages:
         seconds = [cell_seconds(preset, c, speed) for c in todo]
         total_s += sum(seconds)
         wall_s += schedule_seconds(seconds, workers)
+        paced = [_paced_seconds(preset, c, paces) for c in todo]
+        unpaced += sum(p is None for p in paced)
+        paced_s = [s if p is None else p for p, s in zip(paced, seconds, strict=True)]
+        paced_total_s += sum(paced_s)
+        paced_wall_s += schedule_seconds(paced_s, workers)
         if name == "re-collect":
             if todo:
                 lines.append(
@@ -252,4 +324,23 @@ def describe_progress(
         f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
         f"{minutes_text(wall_s)} with {workers} workers, {rates_note(speed, speed_given)}"
     )
+    if paces:
+        n = sum(len(v) for v in paces.values())
+        kinds = []
+        for kind in ("collect_pps", "collect_sb3", "offline"):
+            medians = [statistics.median(v) for (k, _), v in paces.items() if k == kind]
+            if medians:
+                low, high = min(medians), max(medians)
+                span = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f} to {high:.2f}"
+                kinds.append(f"{kind} {span}")
+        rest = ""
+        if unpaced:
+            rest = f"; {unpaced} cell{'s' * (unpaced != 1)} with no finished cell of their kind at"
+            rest += " the rates above"
+        lines.append(
+            f"  {'at the pace':12s} ~{paced_total_s / 60:,.0f} worker-minutes, "
+            f"{minutes_text(paced_wall_s)} with {workers} workers, at the pace of the {n} "
+            "finished cells here, on whatever machines ran them (recorded time / reference "
+            f"estimate, median per env: {', '.join(kinds)}){rest}"
+        )
     return "\n".join(lines)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import re
 import statistics
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -14,6 +13,7 @@ from typing import Any
 
 from baselines.atomic import atomic_write_text, read_json
 from baselines.cli_common import one_line
+from baselines.grid.cells import finished_cells, offline_curve_path
 from baselines.grid.presets import (
     ALL_COLLECTORS,
     COLLECTOR_TITLES,
@@ -218,9 +218,6 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
     return "\n".join(lines) + "\n"
 
 
-_OFFLINE_CURVE = re.compile(r"^(?P<collector>[a-z0-9_-]+?)-s(?P<seed>\d+)--(?P<learner>.+)\.csv$")
-
-
 def _curve_rows(path: Path, base: dict[str, Any]) -> list[dict[str, Any]]:
     from baselines.curves import read_curve
 
@@ -253,12 +250,11 @@ def returns_rows(out: Path, records: Sequence[Mapping[str, Any]]) -> list[dict[s
                     "seed": int(r["seed"]),
                 }
                 rows += _curve_rows(path, base)
-    offline = []
-    for path in (out / "curves").glob("*/*.csv"):
-        m = _OFFLINE_CURVE.match(path.name)
-        if m is None or m["learner"] == "direct":
-            continue
-        offline.append((path.parent.name, m["collector"], int(m["seed"]), m["learner"], path))
+    offline = [
+        (c.env, c.collector, c.seed, c.learner, offline_curve_path(out, c))
+        for c in finished_cells(out)
+        if c.stage == "offline"
+    ]
     offline.sort(key=lambda t: (_env_order(t[0]), _collector_order(t[1]), t[2], t[3]))
     for env, collector, seed, learner, path in offline:
         base = {

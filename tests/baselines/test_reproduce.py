@@ -28,6 +28,7 @@ from baselines.grid.cells import (
     dataset_id,
     direct_curve_path,
     error_path,
+    finished_cells,
     offline_cells,
     offline_curve_path,
     progress_path,
@@ -37,6 +38,8 @@ from baselines.grid.estimates import (
     describe_progress,
     estimate,
     machine_speed,
+    measured_paces,
+    recorded_wall_s,
     schedule_seconds,
 )
 from baselines.grid.outputs import (
@@ -518,6 +521,93 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
         "be refused: pass another --out-dir or delete it"
     )
     assert len(printed.err.strip().splitlines()) == 1
+
+
+def _finish_in(out: Path, cell: Cell, wall_s: float | None) -> None:
+    """:func:`_finish` with a record that gives ``wall_s`` as the worker writes it."""
+    _finish(out, cell)
+    if cell.stage == "offline":
+        record, data = offline_curve_path(out, cell).with_suffix(".json"), {"learner": cell.learner}
+        key = "wall_time_s"
+    else:
+        record, data, key = collect_json_path(out, cell), {"seed": cell.seed}, "wall_s"
+    record.write_text(json.dumps(data if wall_s is None else {**data, key: wall_s}))
+
+
+def test_describe_progress_at_the_pace_of_finished_cells(tmp_path, monkeypatch):
+    """The last line scales each cell to run by the finished cells' measured/estimated."""
+    preset = dataclasses.replace(  # paper-sized cells: minutes that rounding does not hide
+        PRESETS["paper"], envs=("DoubleIntegrator",), seeds=(0, 1), collectors=("pps", "sac")
+    )
+    out = tmp_path / "out"
+    (out / "preset.json").parent.mkdir(parents=True)
+    (out / "preset.json").write_text(json.dumps(preset.config()))
+    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: False)
+    pps0, pps1, sac0, sac1 = (
+        Cell("collect", "DoubleIntegrator", "pps", 0),
+        Cell("collect", "DoubleIntegrator", "pps", 1),
+        Cell("collect", "DoubleIntegrator", "sac", 0),
+        Cell("collect", "DoubleIntegrator", "sac", 1),
+    )
+    arm = Cell("collect", "PlanarArm", "pps", 7)  # outside the selection: its pace counts
+    arm_sac = Cell("collect", "PlanarArm", "sac", 7)
+    off = offline_cells(preset)  # pps-s0, pps-s1, sac-s0, sac-s1
+    ref = {c: cell_seconds(preset, c) for c in [pps0, pps1, sac0, sac1, arm, arm_sac, *off]}
+    _finish_in(out, pps0, 3 * ref[pps0])
+    _finish_in(out, pps1, 5 * ref[pps1])  # DI's PPS median: 4
+    _finish_in(out, sac0, 2 * ref[sac0])
+    _finish_in(out, arm, 10 * ref[arm])
+    _finish_in(out, arm_sac, 6 * ref[arm_sac])
+    _finish_in(out, off[0], 1.5 * ref[off[0]])
+    _finish_in(out, off[1], None)  # finished, no time recorded: no pace
+    assert finished_cells(out) == sorted(
+        [pps0, pps1, sac0, arm, arm_sac, off[0], off[1]], key=lambda c: (c.stage, c.env, c.name)
+    )
+    assert recorded_wall_s(out, off[1]) is None
+    assert recorded_wall_s(out, sac0) == pytest.approx(2 * ref[sac0])
+    paces = measured_paces(preset, out)
+    assert {k: sorted(v) for k, v in paces.items()} == {
+        ("collect_pps", "DoubleIntegrator"): [pytest.approx(3.0), pytest.approx(5.0)],
+        ("collect_pps", "PlanarArm"): [pytest.approx(10.0)],
+        ("collect_sb3", "DoubleIntegrator"): [pytest.approx(2.0)],
+        ("collect_sb3", "PlanarArm"): [pytest.approx(6.0)],
+        ("offline", "DoubleIntegrator"): [pytest.approx(1.5)],
+    }
+    # to run: collect sac-s1 (x2); offline sac-s0, sac-s1 (x1.5), re-collecting sac-s0's
+    # dataset first (x2: the root holds none, and the collect stage makes sac-s1's)
+    stages = [[2 * ref[sac1]], [2 * ref[sac0]], [1.5 * ref[c] for c in off[2:]]]
+    total = sum(map(sum, stages))
+    wall = sum(schedule_seconds(seconds, 2) for seconds in stages)
+    last = describe_progress(preset, out, "all", 2).splitlines()[-1]
+    assert last == (
+        f"  at the pace  ~{total / 60:,.0f} worker-minutes, {minutes_text(wall)} with 2 workers, "
+        "at the pace of the 6 finished cells here, on whatever machines ran them (recorded "
+        "time / reference estimate, median per env: collect_pps 4.00 to 10.00, collect_sb3 "
+        "2.00 to 6.00, offline 1.50)"
+    )
+    # an env with no finished cell of the kind: the kind's median over all envs (2, 6: 4)
+    acrobot = dataclasses.replace(preset, envs=("Acrobot-cont",), collectors=("sac",))
+    todo = [Cell("collect", "Acrobot-cont", "sac", s) for s in (0, 1)]
+    seconds = [4 * cell_seconds(acrobot, c) for c in todo]
+    last = describe_progress(acrobot, out, "collect", 2).splitlines()[-1]
+    assert last.startswith(
+        f"  at the pace  ~{sum(seconds) / 60:,.0f} worker-minutes, "
+        f"{minutes_text(max(seconds))} with 2 workers, "
+    )
+    # without an offline cell's time, the offline cells go at the rates of the line above
+    _finish_in(out, off[0], None)
+    last = describe_progress(preset, out, "offline", 2).splitlines()[-1]
+    assert "at the pace of the 5 finished cells here" in last
+    assert last.endswith(
+        "collect_pps 4.00 to 10.00, collect_sb3 2.00 to 6.00); 2 cells with no finished cell of "
+        "their kind at the rates above"
+    )
+    offline_s = 2 * ref[sac0] + 2 * ref[sac1] + ref[off[2]] + ref[off[3]]
+    assert last.startswith(f"  at the pace  ~{offline_s / 60:,.0f} worker-minutes, ")
+    # nothing timed: no such line
+    for cell in (pps0, pps1, sac0, arm, arm_sac):
+        _finish_in(out, cell, None)
+    assert "at the pace" not in describe_progress(preset, out, "all", 2)
 
 
 class _FakeExecutor:
