@@ -32,8 +32,9 @@ Output: one learning-curve CSV per (env, dataset, learner, seed), by default
 dataset id ``pps/<env>/<dataset-name>`` gives ``<env>`` and ``<dataset-name>``
 (``pps/acrobot-cont/aqr-rrt-v0`` -> ``curves/acrobot-cont/aqr-rrt-v0--sb3-sac-seed0.csv``),
 and its JSON sidecar (``.json`` next to it) with the learner, dataset id and size, seed,
-every hyperparameter, the reward mean/std used for normalisation, wall time and
-updates/s. The CSV layout is :mod:`baselines.curves`'s, shared with the online curves.
+every hyperparameter, the reward mean/std used for normalisation, wall time,
+updates/s and the kind of CPU that ran it. The CSV layout is :mod:`baselines.curves`'s,
+shared with the online curves.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ from baselines.torch_threads import torch_on_threads
 from pps_explore import to_d3rlpy_buffer, to_d4rl_dict, to_sb3_replay_buffer
 from pps_explore.checks import check_positive_int, check_seed, is_integer
 from pps_explore.data.writer import load_local_dataset
-from pps_explore.provenance import package_versions, source_info
+from pps_explore.provenance import host_info, package_versions, source_info
 
 __all__ = [
     "BATCH_SIZE",
@@ -816,6 +817,7 @@ def _train(
             "pps_source": source_info(),
             "python": platform.python_version(),
             "machine": platform.machine(),
+            "host": host_info(),
         }
     curve_path = write_curve(out, points)
     side = write_sidecar(curve_path, info)

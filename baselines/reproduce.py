@@ -79,7 +79,8 @@ cell is finished when its file exists (collect: its JSON and, for ``ddpg``/``sac
 curve; offline: its curve CSV). A rerun skips finished cells ("N of M cells already finished,
 skipped"); ``--describe`` with ``--preset`` (and the same ``--envs``, ``--seeds``, ``--collectors``,
 ``--stage``) says beforehand what is finished and what the rest would cost, at the rates below
-and at the pace the finished cells kept (:func:`~baselines.grid.estimates.describe_progress`,
+and at the pace the finished cells kept, all of them and those that ran on a machine like this
+one (:func:`~baselines.grid.estimates.describe_progress`,
 :func:`~baselines.grid.estimates.measured_paces`). Progress: each stage prints its cell count
 and estimated wall time (:func:`~baselines.grid.estimates.schedule_seconds` of the rates below),
 each cell a line when it starts (with its estimate) and one when it is done (with its wall time),

@@ -25,6 +25,7 @@ __all__ = [
     "REPLAY_PACKAGES",
     "SOURCE_PATHS",
     "cpu_info",
+    "host_info",
     "machine_differences",
     "machine_info",
     "package_versions",
@@ -129,6 +130,20 @@ def machine_info() -> dict[str, Any]:
         "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "packages": package_versions(),
     }
+
+
+def host_info() -> dict[str, Any]:
+    """The kind of machine a run's wall time was measured on, JSON-ready.
+
+    A run's time depends on the CPU, not on the package versions that :func:`machine_info`
+    also records; the paper grid's cell records carry this, so that the cells of one kind
+    of machine can be told apart from those of another (``--describe``'s pace lines).
+
+    Returns:
+        ``cpu_model`` and ``cpu_vector_flags`` (:func:`cpu_info`; absent off Linux) and
+        ``cpu_count``.
+    """
+    return {**cpu_info(), "cpu_count": os.cpu_count()}
 
 
 def machine_differences(

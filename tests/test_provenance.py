@@ -51,6 +51,14 @@ def test_machine_info_is_json_and_records_xla_flags(monkeypatch):
     assert provenance.machine_info()["xla_flags"] == ""
 
 
+def test_host_info_is_the_cpu_part_of_machine_info():
+    """What a run's wall time depends on: the CPU fields, not the package versions."""
+    host, machine = provenance.host_info(), provenance.machine_info()
+    assert json.loads(json.dumps(host)) == host
+    assert host == {k: machine[k] for k in ("cpu_model", "cpu_vector_flags", "cpu_count")}
+    assert host["cpu_count"] == os.cpu_count() and "packages" not in host
+
+
 def _git(repo, *args):
     env = {
         "GIT_AUTHOR_NAME": "t",

@@ -5,9 +5,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import statistics
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from baselines.atomic import read_json
 from baselines.cell_progress import minutes_text
@@ -23,6 +24,7 @@ from baselines.grid.cells import (
 from baselines.grid.presets import EPISODE_STEPS, PPS_SAMPLERS, Preset, other_configuration
 from baselines.grid.workers import missing_datasets
 from baselines.torch_threads import torch_on_threads
+from pps_explore.provenance import host_info
 
 __all__ = [
     "CELL_SETUP_S",
@@ -40,6 +42,7 @@ __all__ = [
     "machine_speed",
     "measured_paces",
     "rates_note",
+    "recorded_host",
     "recorded_wall_s",
     "schedule_seconds",
 ]
@@ -119,6 +122,15 @@ def _kind(cell: Cell) -> str:
     return "collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3"
 
 
+def _record(out: Path, cell: Cell) -> tuple[dict[str, Any], str]:
+    """The finished ``cell``'s record in ``out`` (``{}`` if none) and its wall-time key."""
+    if cell.stage == "offline":
+        record, key = read_json(offline_curve_path(out, cell).with_suffix(".json")), "wall_time_s"
+    else:
+        record, key = read_json(collect_json_path(out, cell)), "wall_s"
+    return (record if isinstance(record, dict) else {}), key
+
+
 def recorded_wall_s(out: Path, cell: Cell) -> float | None:
     """The wall time the finished ``cell``'s record in ``out`` gives, ``None`` if none.
 
@@ -126,29 +138,39 @@ def recorded_wall_s(out: Path, cell: Cell) -> float | None:
     re-collection that gives the same dataset keeps it); an offline cell's is its learner's
     ``wall_time_s`` (setup, training, evaluations; not a re-collection of its dataset).
     """
-    if cell.stage == "offline":
-        record, key = read_json(offline_curve_path(out, cell).with_suffix(".json")), "wall_time_s"
-    else:
-        record, key = read_json(collect_json_path(out, cell)), "wall_s"
-    value = record.get(key) if isinstance(record, dict) else None
+    record, key = _record(out, cell)
+    value = record.get(key)
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         return None
     return float(value)
 
 
-def measured_paces(preset: Preset, out: Path) -> dict[tuple[str, str], list[float]]:
+def recorded_host(out: Path, cell: Cell) -> dict[str, Any] | None:
+    """The kind of machine that took the time :func:`recorded_wall_s` gives, if recorded.
+
+    :func:`~pps_explore.provenance.host_info` of the worker; ``None`` for records made
+    before cells recorded it (2026-12-18).
+    """
+    host = _record(out, cell)[0].get("host")
+    return host if isinstance(host, dict) else None
+
+
+def measured_paces(
+    preset: Preset, out: Path, host: Mapping[str, Any] | None = None
+) -> dict[tuple[str, str], list[float]]:
     """Measured over estimated time of every finished cell in ``out`` with a recorded time.
 
     Keyed by (kind, env) (kinds as :class:`Estimate` counts them); each value is a cell's
     :func:`recorded_wall_s` over its :func:`cell_seconds` at speed 1, that is, how many times
-    the reference machine's estimate it took, on whatever machine ran it. All the finished
-    cells in ``out`` count, not only ``preset``'s envs and seeds (``out`` must hold
-    ``preset``'s configuration: :func:`~baselines.grid.presets.other_configuration`).
+    the reference machine's estimate it took, on whatever machine ran it; with ``host``, only
+    the cells whose :func:`recorded_host` is ``host``. All the finished cells in ``out``
+    count, not only ``preset``'s envs and seeds (``out`` must hold ``preset``'s
+    configuration: :func:`~baselines.grid.presets.other_configuration`).
     """
     paces: dict[tuple[str, str], list[float]] = {}
     for cell in finished_cells(out):
         wall_s = recorded_wall_s(out, cell)
-        if wall_s is not None:
+        if wall_s is not None and (host is None or recorded_host(out, cell) == dict(host)):
             ratio = wall_s / _reference_cell_seconds(preset, cell)
             paces.setdefault((_kind(cell), cell.env), []).append(ratio)
     return paces
@@ -165,6 +187,37 @@ def _paced_seconds(
     if not ratios:
         return None
     return statistics.median(ratios) * _reference_cell_seconds(preset, cell)
+
+
+def _relative_pace(
+    own: dict[tuple[str, str], list[float]], paces: dict[tuple[str, str], list[float]]
+) -> float:
+    """How many times the median pace of all machines one host's cells took (median).
+
+    Each of the host's cells (``own``) over the median of all the cells of its kind and env
+    (``paces``, which holds ``own``'s).
+    """
+    return statistics.median(
+        r / statistics.median(paces[key]) for key, values in own.items() for r in values
+    )
+
+
+def _pace_spans(paces: dict[tuple[str, str], list[float]]) -> str:
+    """Each kind's range of per-env median paces: ``collect_pps 0.69 to 3.12, ...``."""
+    kinds = []
+    for kind in ("collect_pps", "collect_sb3", "offline"):
+        medians = [statistics.median(v) for (k, _), v in paces.items() if k == kind]
+        if medians:
+            low, high = min(medians), max(medians)
+            span = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f} to {high:.2f}"
+            kinds.append(f"{kind} {span}")
+    return ", ".join(kinds)
+
+
+def _host_text(host: Mapping[str, Any]) -> str:
+    model = host.get("cpu_model") or "CPU model unknown"
+    count = host.get("cpu_count")
+    return f"{model}, {count} CPU{'s' * (count != 1)}" if count else model
 
 
 def estimate(preset: Preset, speed: float = 1.0) -> Estimate:
@@ -257,6 +310,7 @@ def describe_progress(
     workers: int,
     speed: float = 1.0,
     speed_given: bool = False,
+    host: Mapping[str, Any] | None = None,
 ) -> str:
     """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
 
@@ -266,8 +320,11 @@ def describe_progress(
     ``workers``, the stages one after the other, as :func:`baselines.reproduce.main` runs them.
     Where finished cells in ``out`` recorded their wall times, a last line gives the same
     remainder at the pace they kept (:func:`measured_paces`: each cell at the median of its kind
-    and env, else of its kind, else at ``speed``'s rates). Reads ``out`` and the Minari root;
-    writes nothing.
+    and env, else of its kind, else at ``speed``'s rates). Where some of them ran on a machine
+    like this one (the same :func:`~pps_explore.provenance.host_info`), one more line gives it
+    at their pace: each cell at the median of this host's cells of its kind and env, else at
+    the line before's pace times the median of this host's cells over the pace of all the
+    cells of their kind and env. Reads ``out`` and the Minari root; writes nothing.
 
     Args:
         preset: The preset with the grid's axes as selected (``--envs`` etc.).
@@ -276,6 +333,8 @@ def describe_progress(
         workers: Cells at once.
         speed: This machine's speed (:func:`machine_speed`); the estimates divide by it.
         speed_given: ``speed`` came from ``--machine-speed`` (said so in the last line).
+        host: The machine to give the pace of (:func:`~pps_explore.provenance.host_info`'s
+            record); this one if ``None``.
     """
     lines = [f"progress in {out} (stage {stage}, {workers} workers):"]
     if keys := other_configuration(out, preset):
@@ -297,8 +356,12 @@ def describe_progress(
         )
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
     paces = measured_paces(preset, out)
-    total_s = wall_s = paced_total_s = paced_wall_s = 0.0
-    unpaced = 0
+    here = host_info() if host is None else dict(host)
+    own = measured_paces(preset, out, here)
+    relative = _relative_pace(own, paces) if own else 1.0
+    total_s = wall_s = 0.0
+    paced_total_s = paced_wall_s = own_total_s = own_wall_s = 0.0
+    unpaced = borrowed = 0
     for name, cells, todo in stages:
         seconds = [cell_seconds(preset, c, speed) for c in todo]
         total_s += sum(seconds)
@@ -308,6 +371,16 @@ def describe_progress(
         paced_s = [s if p is None else p for p, s in zip(paced, seconds, strict=True)]
         paced_total_s += sum(paced_s)
         paced_wall_s += schedule_seconds(paced_s, workers)
+        own_s = []
+        for cell, secs, p in zip(todo, paced_s, paced, strict=True):
+            mine = own.get((_kind(cell), cell.env))
+            if mine:
+                own_s.append(statistics.median(mine) * _reference_cell_seconds(preset, cell))
+            else:
+                borrowed += p is not None
+                own_s.append(secs if p is None else relative * secs)
+        own_total_s += sum(own_s)
+        own_wall_s += schedule_seconds(own_s, workers)
         if name == "re-collect":
             if todo:
                 lines.append(
@@ -324,23 +397,31 @@ def describe_progress(
         f"  {'remaining':12s} ~{total_s / 60:,.0f} worker-minutes, "
         f"{minutes_text(wall_s)} with {workers} workers, {rates_note(speed, speed_given)}"
     )
-    if paces:
-        n = sum(len(v) for v in paces.values())
-        kinds = []
-        for kind in ("collect_pps", "collect_sb3", "offline"):
-            medians = [statistics.median(v) for (k, _), v in paces.items() if k == kind]
-            if medians:
-                low, high = min(medians), max(medians)
-                span = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f} to {high:.2f}"
-                kinds.append(f"{kind} {span}")
+    if not paces:
+        return "\n".join(lines)
+    rest = ""
+    if unpaced:
+        rest = f"; {unpaced} cell{'s' * (unpaced != 1)} with no finished cell of their kind at"
+        rest += " the rates above"
+    lines.append(
+        f"  {'at the pace':12s} ~{paced_total_s / 60:,.0f} worker-minutes, "
+        f"{minutes_text(paced_wall_s)} with {workers} workers, at the pace of the "
+        f"{sum(map(len, paces.values()))} finished cells here, on whatever machines ran them "
+        f"(recorded time / reference estimate, median per env: {_pace_spans(paces)}){rest}"
+    )
+    if own:
         rest = ""
+        if borrowed:
+            rest = (
+                f"; {borrowed} cell{'s' * (borrowed != 1)} of a kind or env this host has not "
+                f"run at the pace above x{relative:.2f} (its cells' median against all cells')"
+            )
         if unpaced:
-            rest = f"; {unpaced} cell{'s' * (unpaced != 1)} with no finished cell of their kind at"
-            rest += " the rates above"
+            rest += f"; {unpaced} at the rates above"
         lines.append(
-            f"  {'at the pace':12s} ~{paced_total_s / 60:,.0f} worker-minutes, "
-            f"{minutes_text(paced_wall_s)} with {workers} workers, at the pace of the {n} "
-            "finished cells here, on whatever machines ran them (recorded time / reference "
-            f"estimate, median per env: {', '.join(kinds)}){rest}"
+            f"  {'on this host':12s} ~{own_total_s / 60:,.0f} worker-minutes, "
+            f"{minutes_text(own_wall_s)} with {workers} workers, at the pace of the "
+            f"{sum(map(len, own.values()))} of them that ran on a machine like this one "
+            f"({_host_text(here)}; median per env: {_pace_spans(own)}){rest}"
         )
     return "\n".join(lines)

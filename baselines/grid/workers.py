@@ -27,9 +27,11 @@ from baselines.grid.cells import (
     progress_path,
 )
 from baselines.grid.presets import ALL_COLLECTORS, PPS_SAMPLERS, SB3_COLLECTORS, Preset
+from pps_explore.provenance import host_info
 
 __all__ = [
     "THREAD_VARS",
+    "TIMING_KEYS",
     "dataset_ready",
     "init_worker",
     "missing_datasets",
@@ -196,23 +198,29 @@ def _collect(
                 curve=_rel(out, curve),
             )
     result["wall_s"] = time.perf_counter() - started
+    result["host"] = host_info()
     path = collect_json_path(out, cell)
-    if not _same_but_wall_s(read_json(path), result):
+    if not _same_but_timing(read_json(path), result):
         atomic_write_json(path, result)
     return result
 
 
-def _same_but_wall_s(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> bool:
-    """Whether a collect record on disk says all ``new`` says but for its wall time.
+TIMING_KEYS = ("wall_s", "host")
+"""A collect record's keys that say how long it took and on what, not what it made."""
+
+
+def _same_but_timing(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> bool:
+    """Whether a collect record on disk says all ``new`` says but for its :data:`TIMING_KEYS`.
 
     A re-collection (a fresh Minari root) that gives the same dataset keeps the record of
-    the first collection, so committed results do not change with each machine.
+    the first collection, its wall time and host with it, so committed results do not
+    change with each machine.
     """
     if old is None:
         return False
     fresh = json.loads(json.dumps(dict(new), sort_keys=True, default=str))
-    return {k: v for k, v in old.items() if k != "wall_s"} == {
-        k: v for k, v in fresh.items() if k != "wall_s"
+    return {k: v for k, v in old.items() if k not in TIMING_KEYS} == {
+        k: v for k, v in fresh.items() if k not in TIMING_KEYS
     }
 
 

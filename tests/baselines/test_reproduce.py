@@ -39,6 +39,7 @@ from baselines.grid.estimates import (
     estimate,
     machine_speed,
     measured_paces,
+    recorded_host,
     recorded_wall_s,
     schedule_seconds,
 )
@@ -54,7 +55,7 @@ from baselines.grid.stages import StageReport, offline_stage, run_cells, try_cel
 from baselines.grid.workers import init_worker, run_cell
 from baselines.plots import FEW_SEEDS
 from baselines.reproduce import main
-from pps_explore.provenance import source_info
+from pps_explore.provenance import host_info, source_info
 from tests.helpers import REPO, popen, run_module
 
 SMOKE = PRESETS["smoke"]
@@ -208,6 +209,12 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     pps_curve = out / "curves/DoubleIntegrator/pps-s0--d3rlpy-sac.csv"
     old_pps = pps_curve.read_bytes()
     record = out / "cells/collect/DoubleIntegrator/pps-s0.json"
+    first_record = json.loads(record.read_text())
+    assert first_record["host"] == host_info()  # the kind of machine its wall_s is of
+    side = json.loads(pps_curve.with_suffix(".json").read_text())
+    assert side["host"] == host_info() and side["wall_time_s"] > 0
+    # as if another kind of machine had made it: a re-collection here keeps its record
+    record.write_text(json.dumps({**first_record, "host": {"cpu_model": "elsewhere"}}))
     old_record = record.read_bytes()
     pps_curve.unlink()
     fresh = tmp_path / "fresh-minari"
@@ -219,7 +226,7 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert not any(line.startswith("collect:") for line in fourth.stdout.splitlines())
     assert "warning" not in fourth.stderr
     assert pps_curve.read_bytes() == old_pps
-    assert record.read_bytes() == old_record  # the first collection's record, wall_s too
+    assert record.read_bytes() == old_record  # the first collection's record, wall_s, host too
     assert (out / "returns.csv").read_bytes() == before["returns.csv"]
 
 
@@ -523,15 +530,19 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     assert len(printed.err.strip().splitlines()) == 1
 
 
-def _finish_in(out: Path, cell: Cell, wall_s: float | None) -> None:
-    """:func:`_finish` with a record that gives ``wall_s`` as the worker writes it."""
+def _finish_in(out: Path, cell: Cell, wall_s: float | None, host: dict | None = None) -> None:
+    """:func:`_finish` with a record giving ``wall_s`` and ``host`` as the worker writes them."""
     _finish(out, cell)
     if cell.stage == "offline":
         record, data = offline_curve_path(out, cell).with_suffix(".json"), {"learner": cell.learner}
         key = "wall_time_s"
     else:
         record, data, key = collect_json_path(out, cell), {"seed": cell.seed}, "wall_s"
-    record.write_text(json.dumps(data if wall_s is None else {**data, key: wall_s}))
+    if wall_s is not None:
+        data[key] = wall_s
+    if host is not None:
+        data["host"] = host
+    record.write_text(json.dumps(data))
 
 
 def test_describe_progress_at_the_pace_of_finished_cells(tmp_path, monkeypatch):
@@ -608,6 +619,76 @@ def test_describe_progress_at_the_pace_of_finished_cells(tmp_path, monkeypatch):
     for cell in (pps0, pps1, sac0, arm, arm_sac):
         _finish_in(out, cell, None)
     assert "at the pace" not in describe_progress(preset, out, "all", 2)
+
+
+def test_describe_progress_on_this_host(tmp_path, monkeypatch):
+    """One more line at the pace of the finished cells that ran on a machine like this one."""
+    preset = dataclasses.replace(
+        PRESETS["paper"], envs=("DoubleIntegrator",), seeds=(0, 1, 2), collectors=("pps", "sac")
+    )
+    out = tmp_path / "out"
+    (out / "preset.json").parent.mkdir(parents=True)
+    (out / "preset.json").write_text(json.dumps(preset.config()))
+    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: False)
+    here = {"cpu_model": "Here CPU", "cpu_vector_flags": ["avx2"], "cpu_count": 2}
+    other = {**here, "cpu_vector_flags": ["avx2", "avx512f"]}  # another kind of machine
+    pps0, pps1, pps2, sac0, sac1, sac2 = (
+        Cell("collect", "DoubleIntegrator", c, s) for c in ("pps", "sac") for s in (0, 1, 2)
+    )
+    arm, arm_sac = Cell("collect", "PlanarArm", "pps", 7), Cell("collect", "PlanarArm", "sac", 7)
+    off = offline_cells(preset)
+    assert [(c.collector, c.seed) for c in off] == [
+        ("pps", 0),
+        ("pps", 1),
+        ("pps", 2),
+        ("sac", 0),
+        ("sac", 1),
+        ("sac", 2),
+    ]
+    ref = {c: cell_seconds(preset, c) for c in [pps0, pps1, pps2, sac0, sac1, sac2, *off]}
+    ref[arm], ref[arm_sac] = cell_seconds(preset, arm), cell_seconds(preset, arm_sac)
+    _finish_in(out, pps0, 3 * ref[pps0], here)
+    _finish_in(out, pps1, 5 * ref[pps1], other)  # all machines' DI PPS median: 4
+    _finish_in(out, sac0, 2 * ref[sac0], other)
+    _finish_in(out, arm, 10 * ref[arm])  # a record from before cells named their host
+    _finish_in(out, arm_sac, 6 * ref[arm_sac], here)
+    _finish_in(out, off[0], 1.5 * ref[off[0]], other)
+    _finish_in(out, off[1], 1.2 * ref[off[1]], here)  # all machines' DI offline median: 1.35
+    assert recorded_host(out, pps0) == here and recorded_host(out, arm) is None
+    own = measured_paces(preset, out, here)
+    assert {k: sorted(v) for k, v in own.items()} == {
+        ("collect_pps", "DoubleIntegrator"): [pytest.approx(3.0)],
+        ("collect_sb3", "PlanarArm"): [pytest.approx(6.0)],
+        ("offline", "DoubleIntegrator"): [pytest.approx(1.2)],
+    }
+    relative = sorted([3 / 4, 6 / 6, 1.2 / 1.35])[1]  # this host against all machines
+    # to run: collect pps-s2 (here: x3), sac-s1, sac-s2 (none here: all machines' x2, times
+    # `relative`); re-collect sac-s0 (the same); offline pps-s2, sac-s0..2 (here: x1.2)
+    stages = [
+        [3 * ref[pps2], relative * 2 * ref[sac1], relative * 2 * ref[sac2]],
+        [relative * 2 * ref[sac0]],
+        [1.2 * ref[c] for c in off[2:]],
+    ]
+    total = sum(map(sum, stages))
+    wall = sum(schedule_seconds(seconds, 2) for seconds in stages)
+    lines = describe_progress(preset, out, "all", 2, host=here).splitlines()
+    assert lines[-2].startswith("  at the pace  ")
+    assert lines[-1] == (
+        f"  on this host ~{total / 60:,.0f} worker-minutes, {minutes_text(wall)} with 2 "
+        "workers, at the pace of the 3 of them that ran on a machine like this one (Here CPU, "
+        "2 CPUs; median per env: collect_pps 3.00, collect_sb3 6.00, offline 1.20); 3 cells of "
+        f"a kind or env this host has not run at the pace above x{relative:.2f} (its cells' "
+        "median against all cells')"
+    )
+    # the other machine ran a cell of every kind to run here: no cell borrows a pace
+    lines = describe_progress(preset, out, "all", 2, host=other).splitlines()
+    assert lines[-1].endswith(
+        "(Here CPU, 2 CPUs; median per env: collect_pps 5.00, collect_sb3 2.00, offline 1.50)"
+    )
+    # no finished cell ran on this kind of machine, or none recorded where: no such line
+    for host in ({**here, "cpu_count": 4}, None):
+        text = describe_progress(preset, out, "all", 2, host=host or {"cpu_model": "elsewhere"})
+        assert "at the pace" in text and "on this host" not in text
 
 
 class _FakeExecutor:
