@@ -326,15 +326,17 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     """The invocations before this one, oldest first, from the ``run.json`` it replaces.
 
     A grid resumed across sessions keeps the wall time and cell counts of every run; each entry
-    holds :data:`RUN_SUMMARY_KEYS` and the machine's CPU count and speed
-    (:func:`~baselines.grid.estimates.machine_speed`, ``None`` before 2026-12-16 and on Ray) and
-    whether it was given by ``--machine-speed``.
+    holds :data:`RUN_SUMMARY_KEYS`, the machine's CPU (model and vector flags, since
+    2026-12-18) and CPU count, its speed (:func:`~baselines.grid.estimates.machine_speed`,
+    ``None`` before 2026-12-16 and on Ray) and whether it was given by ``--machine-speed``.
     """
     old = read_json(path)
     if old is None:
         return []
     earlier = [r for r in old.get("earlier_runs", []) if isinstance(r, dict)]
     summary = {k: old[k] for k in RUN_SUMMARY_KEYS if k in old}
+    summary["cpu_model"] = old.get("machine", {}).get("cpu_model")
+    summary["cpu_vector_flags"] = old.get("machine", {}).get("cpu_vector_flags")
     summary["cpu_count"] = old.get("machine", {}).get("cpu_count")
     summary["speed"] = old.get("machine", {}).get("speed")
     summary["speed_given"] = old.get("machine", {}).get("speed_given", False)

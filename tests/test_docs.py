@@ -587,8 +587,8 @@ QUOTED_TABLES = (
     Quoted("docs/reproduction.md", "### Q2: returns", 0, "quick", "returns.md"),
     Quoted("docs/reproduction.md", "## Paper preset", 0, "paper", "coverage.md"),
     Quoted("docs/reproduction.md", "## Paper preset", 1, "paper", "coverage.md", source_index=1),
-    Quoted("docs/reproduction.md", "### Q2 at seeds", 0, "paper", "returns.md"),
-    Quoted("docs/reproduction.md", "### Q2 at seeds", 1, "paper", "returns.md", source_index=1),
+    Quoted("docs/reproduction.md", "### Q2: SAC on the", 0, "paper", "returns.md"),
+    Quoted("docs/reproduction.md", "### Q2: SAC on the", 1, "paper", "returns.md", source_index=1),
     Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
     Quoted(
         "docs/environments.md",

@@ -179,6 +179,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert run["earlier_runs"][0]["workers"] == 2 and run["earlier_runs"][0]["wall_s"] > 0
     assert run["earlier_runs"][0]["speed"] == 1.0 and run["earlier_runs"][0]["speed_given"]
     assert run["earlier_runs"][0]["source"] == source_info()  # which code each run was
+    host = host_info()  # and on what CPU
+    assert {k: run["earlier_runs"][0][k] for k in host} == host
     assert run["machine"]["speed"] is None  # no cell ran: nothing was measured
 
     curve = out / "curves/DoubleIntegrator/sac-s0--d3rlpy-sac.csv"
