@@ -335,11 +335,10 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
         return []
     earlier = [r for r in old.get("earlier_runs", []) if isinstance(r, dict)]
     summary = {k: old[k] for k in RUN_SUMMARY_KEYS if k in old}
-    summary["cpu_model"] = old.get("machine", {}).get("cpu_model")
-    summary["cpu_vector_flags"] = old.get("machine", {}).get("cpu_vector_flags")
-    summary["cpu_count"] = old.get("machine", {}).get("cpu_count")
-    summary["speed"] = old.get("machine", {}).get("speed")
-    summary["speed_given"] = old.get("machine", {}).get("speed_given", False)
+    machine = old.get("machine", {})
+    for key in ("cpu_model", "cpu_vector_flags", "cpu_count", "speed"):
+        summary[key] = machine.get(key)
+    summary["speed_given"] = machine.get("speed_given", False)
     return [*earlier, summary]
 
 

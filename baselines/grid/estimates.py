@@ -122,13 +122,18 @@ def _kind(cell: Cell) -> str:
     return "collect_pps" if cell.collector in PPS_SAMPLERS else "collect_sb3"
 
 
-def _record(out: Path, cell: Cell) -> tuple[dict[str, Any], str]:
-    """The finished ``cell``'s record in ``out`` (``{}`` if none) and its wall-time key."""
+def _record(out: Path, cell: Cell) -> tuple[float | None, dict[str, Any] | None]:
+    """The wall time and host the finished ``cell``'s record in ``out`` gives (one read)."""
     if cell.stage == "offline":
         record, key = read_json(offline_curve_path(out, cell).with_suffix(".json")), "wall_time_s"
     else:
         record, key = read_json(collect_json_path(out, cell)), "wall_s"
-    return (record if isinstance(record, dict) else {}), key
+    if not isinstance(record, dict):
+        return None, None
+    value, host = record.get(key), record.get("host")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        value = None
+    return (None if value is None else float(value)), (host if isinstance(host, dict) else None)
 
 
 def recorded_wall_s(out: Path, cell: Cell) -> float | None:
@@ -138,11 +143,7 @@ def recorded_wall_s(out: Path, cell: Cell) -> float | None:
     re-collection that gives the same dataset keeps it); an offline cell's is its learner's
     ``wall_time_s`` (setup, training, evaluations; not a re-collection of its dataset).
     """
-    record, key = _record(out, cell)
-    value = record.get(key)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        return None
-    return float(value)
+    return _record(out, cell)[0]
 
 
 def recorded_host(out: Path, cell: Cell) -> dict[str, Any] | None:
@@ -151,8 +152,33 @@ def recorded_host(out: Path, cell: Cell) -> dict[str, Any] | None:
     :func:`~pps_explore.provenance.host_info` of the worker; ``None`` for records made
     before cells recorded it (2026-12-18).
     """
-    host = _record(out, cell)[0].get("host")
-    return host if isinstance(host, dict) else None
+    return _record(out, cell)[1]
+
+
+_Timed = list[tuple[tuple[str, str], float, dict[str, Any] | None]]
+"""Each timed finished cell's (kind, env), pace (measured / reference estimate) and host."""
+
+
+def _timed_cells(preset: Preset, out: Path) -> _Timed:
+    """Every finished cell in ``out`` with a recorded time, its record read once."""
+    timed: _Timed = []
+    for cell in finished_cells(out):
+        wall_s, host = _record(out, cell)
+        if wall_s is not None:
+            ratio = wall_s / _reference_cell_seconds(preset, cell)
+            timed.append(((_kind(cell), cell.env), ratio, host))
+    return timed
+
+
+def _paces(
+    timed: _Timed, host: Mapping[str, Any] | None = None
+) -> dict[tuple[str, str], list[float]]:
+    """:func:`measured_paces` of the cells :func:`_timed_cells` gave."""
+    paces: dict[tuple[str, str], list[float]] = {}
+    for key, ratio, their_host in timed:
+        if host is None or their_host == dict(host):
+            paces.setdefault(key, []).append(ratio)
+    return paces
 
 
 def measured_paces(
@@ -167,13 +193,7 @@ def measured_paces(
     count, not only ``preset``'s envs and seeds (``out`` must hold ``preset``'s
     configuration: :func:`~baselines.grid.presets.other_configuration`).
     """
-    paces: dict[tuple[str, str], list[float]] = {}
-    for cell in finished_cells(out):
-        wall_s = recorded_wall_s(out, cell)
-        if wall_s is not None and (host is None or recorded_host(out, cell) == dict(host)):
-            ratio = wall_s / _reference_cell_seconds(preset, cell)
-            paces.setdefault((_kind(cell), cell.env), []).append(ratio)
-    return paces
+    return _paces(_timed_cells(preset, out), host)
 
 
 def _paced_seconds(
@@ -355,9 +375,10 @@ def describe_progress(
             preset, [c for c in todo if c.collect_cell() not in collect_todo]
         )
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
-    paces = measured_paces(preset, out)
+    timed = _timed_cells(preset, out)  # each record read once, for both lines
+    paces = _paces(timed)
     here = host_info() if host is None else dict(host)
-    own = measured_paces(preset, out, here)
+    own = _paces(timed, here)
     relative = _relative_pace(own, paces) if own else 1.0
     total_s = wall_s = 0.0
     paced_total_s = paced_wall_s = own_total_s = own_wall_s = 0.0
