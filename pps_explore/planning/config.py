@@ -207,7 +207,7 @@ def _diagonal(name: str, value: Any) -> tuple[float, ...]:
 _DEFAULTS: dict[str, dict[str, Any]] = {
     "pps_explore/DoubleIntegrator-v0": {"horizon": 5},
     "pps_explore/PlanarArm-v0": {"horizon": 3},
-    # hard velocity bounds make ~60 % of the Acrobot's first QPs infeasible (its
+    # hard velocity bounds make ~55 % of the Acrobot's first QPs infeasible (its
     # linearisation is unstable over h dt): soft bounds are 10x faster and cover more
     "pps_explore/Acrobot-cont-v0": {"horizon": 20, "state_constraints": "soft"},
     "pps_explore/MountainCar-cont-v0": {"horizon": 20},
