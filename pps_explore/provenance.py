@@ -114,9 +114,9 @@ def machine_info() -> dict[str, Any]:
     """The machine a dataset is made on, JSON-ready.
 
     Returns:
-        ``platform``, ``machine``, ``python``, ``cpu_count``, ``cpu_model`` and
-        ``cpu_vector_flags`` (:func:`cpu_info`; absent off Linux), ``piqp_build``
-        (:func:`piqp_build`), ``xla_flags`` (the ``XLA_FLAGS`` environment variable,
+        ``platform``, ``machine``, ``python``, the CPU fields of :func:`host_info`
+        (``cpu_model`` and ``cpu_vector_flags``, absent off Linux, and ``cpu_count``),
+        ``piqp_build`` (:func:`piqp_build`), ``xla_flags`` (the ``XLA_FLAGS`` environment variable,
         which can change JAX's code; ``""`` when unset) and ``packages``
         (:func:`package_versions`).
     """
@@ -124,8 +124,7 @@ def machine_info() -> dict[str, Any]:
         "platform": platform.platform(),
         "machine": platform.machine(),
         "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        **cpu_info(),
+        **host_info(),
         "piqp_build": piqp_build(),
         "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "packages": package_versions(),
