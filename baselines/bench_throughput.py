@@ -32,19 +32,23 @@ the same run::
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import platform
 import statistics
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import OneLineParser, emit, positive_int
 
 BATCH = 256
+
+PPS_STEPS = 20_000
+"""Transitions of the PPS dataset (``bench/pps-v0``) the offline learners train on."""
 
 
 def linear_flops(sizes: list[int]) -> int:
@@ -93,17 +97,33 @@ def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
     return 2 * n**3 * count / (time.perf_counter() - start) / 1e9
 
 
+@contextlib.contextmanager
+def _minari_root(root: str | None) -> Iterator[None]:
+    """``MINARI_DATASETS_PATH`` set to ``root`` for the block (unchanged if ``None``)."""
+    if root is None:
+        yield
+        return
+    before = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = root
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["MINARI_DATASETS_PATH"]
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = before
+
+
 def bench_collector(algo: str, env: str, steps: int, dataset_id: str | None = None) -> float:
     """Env steps/s of one :func:`baselines.collect.collect` call.
 
-    Without ``dataset_id`` it writes ``bench/<algo>-v0`` to a temporary Minari root;
-    with one, to the current root (``MINARI_DATASETS_PATH``), for side-by-side runs.
+    Without ``dataset_id`` it writes ``bench/<algo>-v0`` to a temporary Minari root (and
+    puts ``MINARI_DATASETS_PATH`` back as it was after); with one, to the current root,
+    for side-by-side runs.
     """
     from baselines.collect import collect
 
-    with tempfile.TemporaryDirectory() as tmp:
-        if dataset_id is None:
-            os.environ["MINARI_DATASETS_PATH"] = tmp
+    with tempfile.TemporaryDirectory() as tmp, _minari_root(tmp if dataset_id is None else None):
         start = time.perf_counter()
         collect(
             algo,
@@ -234,17 +254,40 @@ def concurrency_markdown(
     return "\n".join(lines) + "\n"
 
 
-def _main_concurrency(args: Any) -> None:
+@contextlib.contextmanager
+def _bench_setup(env_id: str) -> Iterator[tuple[Any, float, str]]:
+    """What both benchmarks start from: one torch thread, then ``(env, gflops, root)``.
+
+    ``gflops`` is the median of three :func:`gemm_gflops`; ``root`` a temporary Minari
+    root (``MINARI_DATASETS_PATH``, put back on exit) holding ``bench/pps-v0``,
+    :data:`PPS_STEPS` PPS transitions of ``env_id``, for the offline learners to train on;
+    it is removed on exit.
+    """
     import torch
 
     torch.set_num_threads(1)
     from pps_explore import PlannerExplorer, make_env
 
+    env = make_env(env_id)
     gflops = statistics.median(gemm_gflops() for _ in range(3))
+    with tempfile.TemporaryDirectory() as tmp, _minari_root(tmp):
+        PlannerExplorer(env).collect(PPS_STEPS, "bench/pps-v0")
+        yield env, gflops, tmp
+
+
+def _run_text() -> str:
+    """The date, CPU, CPU count and torch version a benchmark's header names."""
+    import torch
+
+    return (
+        f"{time.strftime('%Y-%m-%d')}; {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} CPUs, torch {torch.__version__}"
+    )
+
+
+def _main_concurrency(args: Any) -> None:
     rows: list[tuple[str, str, int, list[list[float]]]] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["MINARI_DATASETS_PATH"] = tmp
-        PlannerExplorer(make_env(args.env)).collect(20_000, "bench/pps-v0")
+    with _bench_setup(args.env) as (_, gflops, tmp):
         for task in CONCURRENT_TASKS:
             unit, work = (
                 ("env steps/s", args.collector_steps)
@@ -262,9 +305,8 @@ def _main_concurrency(args: Any) -> None:
             "",
             f"`python -m baselines.bench_throughput --env {args.env} --concurrency "
             f"{' '.join(map(str, args.concurrency))} --collector-steps {args.collector_steps} "
-            f"--updates {args.updates} --repeats {args.repeats}` ({time.strftime('%Y-%m-%d')}; "
-            f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, torch "
-            f"{torch.__version__}). Medians of {args.repeats} runs per row.",
+            f"--updates {args.updates} --repeats {args.repeats}` ({_run_text()}). "
+            f"Medians of {args.repeats} runs per row.",
         ]
     )
     emit(concurrency_markdown(rows, header, gflops), args.out)
@@ -291,29 +333,22 @@ def main(argv: list[str] | None = None) -> None:
         _main_concurrency(args)
         return
 
-    import torch
-
-    torch.set_num_threads(1)
-    from pps_explore import PlannerExplorer, make_env
-
-    env = make_env(args.env)
-    obs_dim = int(env.observation_space.shape[0])
-    act_dim = int(env.action_space.shape[0])
-    gflops = statistics.median(gemm_gflops() for _ in range(3))
     rows = []
-    limits = {
-        "sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
-        "ddpg": ddpg_update_flops(obs_dim, act_dim, [400, 300]),
-        "d3rlpy-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
-        "d3rlpy-sac/buffer": sac_update_flops(obs_dim, act_dim, [256, 256]),
-        "sb3-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
-    }
-    for algo in ("sac", "ddpg"):
-        runs = [bench_collector(algo, args.env, args.collector_steps) for _ in range(args.repeats)]
-        rows.append(("collector", algo, "env steps/s", runs))
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["MINARI_DATASETS_PATH"] = tmp
-        PlannerExplorer(env).collect(20_000, "bench/pps-v0")
+    with _bench_setup(args.env) as (env, gflops, _):
+        obs_dim = int(env.observation_space.shape[0])
+        act_dim = int(env.action_space.shape[0])
+        limits = {
+            "sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+            "ddpg": ddpg_update_flops(obs_dim, act_dim, [400, 300]),
+            "d3rlpy-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+            "d3rlpy-sac/buffer": sac_update_flops(obs_dim, act_dim, [256, 256]),
+            "sb3-sac": sac_update_flops(obs_dim, act_dim, [256, 256]),
+        }
+        for algo in ("sac", "ddpg"):
+            runs = [
+                bench_collector(algo, args.env, args.collector_steps) for _ in range(args.repeats)
+            ]
+            rows.append(("collector", algo, "env steps/s", runs))
         for learner in ("d3rlpy-sac", "d3rlpy-sac/buffer", "sb3-sac"):
             runs = [
                 bench_learner(learner, "bench/pps-v0", args.updates) for _ in range(args.repeats)
@@ -325,9 +360,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"`python -m baselines.bench_throughput --env {args.env} --collector-steps "
         f"{args.collector_steps} --updates {args.updates} --repeats {args.repeats}` "
-        f"({time.strftime('%Y-%m-%d')}; {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} CPUs, torch {torch.__version__}, 1 torch thread). Median of "
-        f"{args.repeats} runs; the runs are listed.",
+        f"({_run_text()}, 1 torch thread). Median of {args.repeats} runs; the runs are listed.",
         "",
         f"Single-thread float32 GEMM at 256x256x256 (`torch.mm`): **{gflops:.1f} GFLOP/s**.",
         "",

@@ -1,4 +1,4 @@
-"""baselines.bench_throughput: the FLOP counts and the side-by-side (``--concurrency``) table."""
+"""baselines.bench_throughput: FLOP counts, the ``--concurrency`` table, a tiny whole run."""
 
 from __future__ import annotations
 
@@ -54,3 +54,30 @@ def test_bench_concurrent_times_each_spawned_process(tmp_path, monkeypatch):
     rates = bench_concurrent("d3rlpy-sac", 2, 5, "DoubleIntegrator", str(tmp_path))
     assert len(rates) == 2
     assert all(0 < rate < 1e5 for rate in rates)
+
+
+def test_main_measures_every_row_and_puts_the_minari_root_back(tmp_path, monkeypatch):
+    """The whole benchmark, tiny, and every row of its table measured.
+
+    Each collector writes to its own temporary root and puts the learners' root back, so
+    the learners then find ``bench/pps-v0`` there.
+    """
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "mine"))
+    monkeypatch.setattr(bench_throughput, "PPS_STEPS", 400)
+    out = tmp_path / "table.md"
+    bench_throughput.main(
+        ["--env", "DoubleIntegrator", "--collector-steps", "120", "--updates", "3"]
+        + ["--repeats", "1", "--out", str(out)]
+    )
+    rows = [line for line in out.read_text().splitlines() if line.startswith("| ")][1:]
+    assert [row.split(" | ")[1] for row in rows] == [
+        "sac",
+        "ddpg",
+        "d3rlpy-sac",
+        "d3rlpy-sac/buffer",
+        "sb3-sac",
+    ]
+    for row in rows:
+        assert float(row.split(" | ")[3]) > 0
+    assert bench_throughput.os.environ["MINARI_DATASETS_PATH"] == str(tmp_path / "mine")
+    assert not (tmp_path / "mine").exists()
