@@ -318,7 +318,17 @@ def _check_out_dir(out: Path, preset: Preset) -> None:
             fail(PROG, f"cannot write to {out}: {exc.strerror or exc}")
 
 
-RUN_SUMMARY_KEYS = ("started", "ended", "wall_s", "stage", "executor", "workers", "cells", "source")
+RUN_SUMMARY_KEYS = (
+    "started",
+    "ended",
+    "wall_s",
+    "stage",
+    "executor",
+    "workers",
+    "cells",
+    "source",
+    "stages",
+)
 """What ``run.json`` keeps of each earlier invocation (``earlier_runs``)."""
 
 
@@ -326,7 +336,9 @@ def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     """The invocations before this one, oldest first, from the ``run.json`` it replaces.
 
     A grid resumed across sessions keeps the wall time and cell counts of every run; each entry
-    holds :data:`RUN_SUMMARY_KEYS`, the machine's CPU (model and vector flags, since
+    holds :data:`RUN_SUMMARY_KEYS` (``stages`` since 2026-12-18, with the cells each ran and
+    their measured and estimated times: :class:`~baselines.grid.stages.StageReport`), the
+    machine's CPU (model and vector flags, since
     2026-12-18) and CPU count, its speed (:func:`~baselines.grid.estimates.machine_speed`,
     ``None`` before 2026-12-16 and on Ray) and whether it was given by ``--machine-speed``.
     """

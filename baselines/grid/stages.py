@@ -59,6 +59,10 @@ class StageReport:
     failures: list[dict[str, str]] = field(default_factory=list)
     busy: list[str] = field(default_factory=list)
     """Cells not run because another invocation held them (:func:`try_cell_lock`)."""
+    ran: list[dict[str, Any]] = field(default_factory=list)
+    """The cells that finished here, in the order they did: ``cell`` (its label), ``wall_s``
+    (its record's) and ``estimated_s`` (its estimate at this run's speed, as its progress
+    line printed it), so that ``run.json`` keeps each cell's measured/estimated ratio."""
 
 
 def say(text: str) -> None:
@@ -199,6 +203,13 @@ def run_cells(
                 results[cell] = result
                 report.done += 1
                 report.worker_s += float(result.get("wall_s", 0.0))
+                report.ran.append(
+                    {
+                        "cell": cell.label,
+                        "wall_s": float(result.get("wall_s", 0.0)),
+                        "estimated_s": secs[cell],
+                    }
+                )
                 extra = ""
                 if result.get("coverage") is not None:
                     extra = f", coverage {result['coverage']:.1f} %"

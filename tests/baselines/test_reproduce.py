@@ -160,6 +160,14 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     started = [line for line in first.stdout.splitlines() if "] started " in line]
     assert len(started) == 6 and "[offline] started offline DoubleIntegrator/" in started[-1]
     _check_outputs(out)
+    ran = json.loads((out / "run.json").read_text())["stages"]["collect"]["ran"]
+    assert sorted(r["cell"] for r in ran) == [
+        f"collect DoubleIntegrator/{c}-s0" for c in ("ddpg", "pps", "sac")
+    ]
+    for r in ran:  # each cell's own record's time, beside its estimate
+        stage, name = r["cell"].split()
+        record = json.loads((out / "cells" / stage / f"{name}.json").read_text())
+        assert r["wall_s"] == record["wall_s"] and r["estimated_s"] > 0
     before = {name: (out / name).read_bytes() for name in OUTPUTS}
     cells = sorted((out / "cells").rglob("*.json")) + sorted((out / "curves").rglob("*.csv"))
     mtimes = {p: p.stat().st_mtime_ns for p in cells}
@@ -201,6 +209,11 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     estimate = cell_seconds(PRESETS["smoke"], cell, measured["speed"])
     assert minutes == minutes_text(estimate)
     assert float(ratio) == pytest.approx(float(wall) / estimate, abs=0.01)
+    third_run = json.loads((out / "run.json").read_text())
+    (ran,) = third_run["stages"]["offline"]["ran"]  # run.json keeps what the line printed
+    assert ran["cell"] == cell.label and ran["estimated_s"] == pytest.approx(estimate)
+    assert ran["wall_s"] == pytest.approx(float(wall), abs=0.05)
+    assert [len(r["stages"]["collect"]["ran"]) for r in third_run["earlier_runs"]] == [3, 0]
     assert curve.read_bytes() == old_curve  # same seed, same curve
     assert {name: (out / name).read_bytes() for name in OUTPUTS} == before
     others = {p: m for p, m in mtimes.items() if p != curve}
