@@ -2,9 +2,10 @@
 
 ``tests/test_docs.py`` checks that every table listed in its ``QUOTED_TABLES`` equals,
 cell for cell, the committed ``baselines/results/<dir>/coverage.md`` or ``returns.md``
-it quotes, and that a table's bold cells are each row's best medians. After a grid run
-changes those files, this rewrites the quoted tables from them so that nobody copies
-numbers by hand::
+it quotes, and that a table's bold cells are each row's best medians, and that each
+phrase of ``QUOTED_MEDIANS`` gives the medians it names. After a grid run changes those
+files, this rewrites the quoted tables and those phrases' numbers from them so that
+nobody copies numbers by hand::
 
     .venv/bin/python -m tests.sync_quoted_tables          # rewrite the pages
     .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale
@@ -13,8 +14,8 @@ A page keeps its own header row (its column titles, renamed ones included) and i
 choice of columns, but for a "By seed" table a seed's column that the committed table
 fills is added; its rows become the committed table's rows, in their order. A page
 table that bolds anything gets each row's best median bolded again (the rule that
-``bold_errors`` checks); one that bolds nothing stays plain. The prose around the
-tables is left to the person who runs it.
+``bold_errors`` checks); one that bolds nothing stays plain. The rest of the prose
+around the tables (counts, seeds, what a number means) is left to the person who runs it.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import sys
 from pathlib import Path
 
 from tests.test_docs import (
+    QUOTED_MEDIANS,
     QUOTED_TABLES,
     ROOT,
     Quoted,
@@ -33,6 +35,8 @@ from tests.test_docs import (
     best_medians,
     bolds,
     markdown_tables,
+    median_texts,
+    phrase_pattern,
     section,
 )
 
@@ -102,7 +106,25 @@ def synced(page: Path, text: str | None = None) -> str:
         start, end = table_spans(lines, quoted.heading)[quoted.index]
         table = markdown_tables(lines[start:end])[0]
         lines[start:end] = rendered(quoted, table, lines[start])
-    return "\n".join(lines) + "\n"
+    text = "\n".join(lines) + "\n"
+    for medians in QUOTED_MEDIANS:
+        if ROOT / medians.page == page:
+            text = _with_medians(text, medians.heading, medians.template, median_texts(medians))
+    return text
+
+
+def _with_medians(text: str, heading: str, template: str, numbers: list[str]) -> str:
+    """``text`` with the first ``template`` phrase after ``heading`` giving ``numbers``.
+
+    Unchanged if the heading or the phrase is missing (``tests/test_docs.py`` says so).
+    """
+    at = re.search(rf"^{re.escape(heading)}", text, flags=re.MULTILINE)
+    found = phrase_pattern(template).search(text, at.end()) if at else None
+    if found is None:
+        return text
+    for group in range(len(numbers), 0, -1):  # from the end, so the spans before hold
+        text = text[: found.start(group)] + numbers[group - 1] + text[found.end(group) :]
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,14 +132,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if stale")
     args = parser.parse_args(argv)
     stale = []
-    for page in sorted({ROOT / q.page for q in QUOTED_TABLES}):
+    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS)}):
         text = synced(page)
         if text != page.read_text(encoding="utf-8"):
             stale.append(page.relative_to(ROOT).as_posix())
             if not args.check:
                 page.write_text(text, encoding="utf-8")
     verb = "stale" if args.check else "rewritten"
-    print(f"{verb}: {', '.join(stale)}" if stale else "all quoted tables are current")
+    print(f"{verb}: {', '.join(stale)}" if stale else "all quoted tables and medians are current")
     return 1 if stale and args.check else 0
 
 

@@ -616,6 +616,135 @@ QUOTED_TABLES = (
     ),
 )
 
+
+@dataclass(frozen=True)
+class QuotedMedians:
+    """Medians a page's prose copies from a committed results table: one phrase of it.
+
+    ``template`` is the phrase with ``{}`` for each number; each ``{}`` is, in order, the
+    median (the leading number) of one ``(row, column)`` cell of
+    ``results/<results>/<table>``'s summary table. The phrase must appear in the section
+    under ``heading``, line breaks and spaces in it counting as any whitespace, so that
+    a grid run that moves a median fails until the prose says the new one (which
+    ``python -m tests.sync_quoted_tables`` writes in).
+    """
+
+    page: str
+    heading: str
+    template: str
+    results: str
+    table: str
+    cells: tuple[tuple[str, str], ...]
+
+
+_DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
+
+QUOTED_MEDIANS = (
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "seed (medians {}, {} and {} % against",
+        "paper",
+        "coverage.md",
+        ((_DI, "PPS"), (_ARM, "PPS"), (_CAR, "PPS")),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "our DDPG's median is {} % against PPS's {} (SAC {})",
+        "paper",
+        "coverage.md",
+        ((_ACRO, "DDPG"), (_ACRO, "PPS"), (_ACRO, "SAC")),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "reaches the goal (final {}; every other method {})",
+        "paper",
+        "returns.md",
+        ((_CAR, "PPS"), (_CAR, "DDPG")),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "past the near goal on every seed (median {})",
+        "paper",
+        "returns.md",
+        ((_DI, "PPS"),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "SAC on SAC's data on two of three (median {}, the row's best",
+        "paper",
+        "returns.md",
+        ((_DI, "SAC(D_SAC)"),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "by the median ({} against {} and {}, the row's best)",
+        "paper",
+        "returns.md",
+        ((_ARM, "PPS"), (_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
+    ),
+)
+
+_NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
+
+
+def median_texts(quoted: QuotedMedians) -> list[str]:
+    """The medians ``quoted`` names, as its committed table prints them."""
+    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
+    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[0]
+    rows = {row[0]: dict(zip(table[0], row, strict=True)) for row in table[1:]}
+    texts = []
+    for row, column in quoted.cells:
+        m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))
+        assert m, f"{rel(source)}: {row} / {column} holds no number"
+        texts.append(m.group(0))
+    return texts
+
+
+def phrase_pattern(template: str, numbers: list[str] | None = None) -> re.Pattern[str]:
+    """``template`` as a pattern: any whitespace for its spaces, a group per ``{}``.
+
+    Each group matches any number, or, given ``numbers``, only those.
+    """
+    words = [re.escape(part) for part in template.split("{}")]
+    groups = [_NUMBER_TEXT] * (len(words) - 1) if numbers is None else map(re.escape, numbers)
+    body = words[0] + "".join(f"({g}){w}" for g, w in zip(groups, words[1:], strict=True))
+    return re.compile(re.sub(r"(\\ )+", r"\\s+", body))
+
+
+@pytest.mark.parametrize(
+    "quoted", QUOTED_MEDIANS, ids=lambda q: f"{q.page}:{q.template.split('{}')[0].strip()}"
+)
+def test_prose_quotes_the_committed_medians(quoted: QuotedMedians) -> None:
+    """A median a sentence copies is the one its results table now holds."""
+    text = "\n".join(section_lines(ROOT / quoted.page, quoted.heading))
+    found = phrase_pattern(quoted.template).search(text)
+    assert found, f"{quoted.page}: no {quoted.template!r} under {quoted.heading!r}"
+    want = median_texts(quoted)
+    assert list(found.groups()) == want, (
+        f"{quoted.page}: {quoted.template!r} quotes {list(found.groups())}, "
+        f"results/{quoted.results}/{quoted.table} has {want} "
+        "(python -m tests.sync_quoted_tables writes them in)"
+    )
+
+
+def test_phrase_pattern_spans_line_breaks_and_pins_the_numbers() -> None:
+    text = "medians 94.3, 77.8\nand -0.0 % here"
+    assert phrase_pattern("medians {}, {} and {} %").search(text).groups() == (
+        "94.3",
+        "77.8",
+        "-0.0",
+    )
+    assert phrase_pattern("medians {}, {} and {} %", ["94.3", "77.8", "-0.0"]).search(text)
+    assert not phrase_pattern("medians {}, {} and {} %", ["94.3", "77.8", "0.0"]).search(text)
+    assert not phrase_pattern("medians {} and {} %").search(text)
+
+
 _ROW_KEY = {"env", "environment"}
 """Titles of the first column: the row's env, the key rows are matched by."""
 _SUB_KEY = {"collector", "method"}

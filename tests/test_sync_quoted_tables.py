@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from tests.sync_quoted_tables import main, synced, table_spans
-from tests.test_docs import QUOTED_TABLES, ROOT
+from tests.test_docs import QUOTED_MEDIANS, QUOTED_TABLES, ROOT, median_texts, phrase_pattern
 
 PAGE = ROOT / "docs" / "reproduction.md"
 
 
 def test_it_leaves_the_committed_pages_as_they_are() -> None:
-    for page in sorted({ROOT / q.page for q in QUOTED_TABLES}):
+    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS)}):
         assert synced(page) == page.read_text(encoding="utf-8"), page
     assert main(["--check"]) == 0
 
@@ -50,3 +50,15 @@ def test_it_adds_a_seed_column_the_committed_table_fills() -> None:
     damaged = "\n".join([*lines[:start], *shrunk, *lines[end:]]) + "\n"
     assert damaged != text and lines[start] not in damaged.splitlines()
     assert synced(PAGE, damaged) == text
+
+
+def test_it_writes_a_moved_median_into_its_phrase_and_keeps_the_line_breaks() -> None:
+    text = PAGE.read_text(encoding="utf-8")
+    quoted = next(q for q in QUOTED_MEDIANS if "DDPG's median" in q.template)
+    found = phrase_pattern(quoted.template).search(text)
+    assert found and list(found.groups()) == median_texts(quoted)
+    stale = text[: found.start(1)] + "99.9" + text[found.end(1) : found.start(3)]
+    stale += "0.7" + text[found.end(3) :]  # as the prose read before a grid run
+    assert synced(PAGE, stale) == text
+    wrapped = stale.replace(" against PPS's", "\nagainst PPS's", 1)  # a reflowed sentence
+    assert synced(PAGE, wrapped) == text.replace(" against PPS's", "\nagainst PPS's", 1)
