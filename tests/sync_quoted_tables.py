@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 
 from tests.test_docs import (
+    _NUMBER_TEXT,
     QUOTED_MEDIANS,
     QUOTED_TABLES,
     ROOT,
@@ -40,7 +41,7 @@ from tests.test_docs import (
     section,
 )
 
-_NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)")
+_NUMBER = re.compile(rf"^({_NUMBER_TEXT})")
 
 
 def table_spans(lines: list[str], heading: str) -> list[tuple[int, int]]:

@@ -617,6 +617,10 @@ QUOTED_TABLES = (
 )
 
 
+_NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
+"""A number as the results tables print it (a sign, digits, maybe a decimal part)."""
+
+
 @dataclass(frozen=True)
 class QuotedMedians:
     """Medians a page's prose copies from a committed results table: one phrase of it.
@@ -754,8 +758,6 @@ QUOTED_MEDIANS = (
     ),
 )
 
-_NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
-
 
 def median_texts(quoted: QuotedMedians) -> list[str]:
     """The medians ``quoted`` names, as its committed table prints them."""
@@ -867,7 +869,7 @@ def _has_values(table: list[list[str]], column: int) -> bool:
 
 
 def _leading_number(cell: str) -> float | None:
-    m = re.match(r"^\**(-?\d+(?:\.\d+)?)", cell)
+    m = re.match(rf"^\**({_NUMBER_TEXT})", cell)
     return float(m.group(1)) if m else None
 
 

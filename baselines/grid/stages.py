@@ -202,20 +202,14 @@ def run_cells(
                     continue
                 results[cell] = result
                 report.done += 1
-                report.worker_s += float(result.get("wall_s", 0.0))
-                report.ran.append(
-                    {
-                        "cell": cell.label,
-                        "wall_s": float(result.get("wall_s", 0.0)),
-                        "estimated_s": secs[cell],
-                    }
-                )
+                wall_s = float(result.get("wall_s", 0.0))
+                report.worker_s += wall_s
+                report.ran.append({"cell": cell.label, "wall_s": wall_s, "estimated_s": secs[cell]})
                 extra = ""
                 if result.get("coverage") is not None:
                     extra = f", coverage {result['coverage']:.1f} %"
                 elif "final_return" in result:
                     extra = f", final return {result['final_return']:.4g}"
-                wall_s = float(result.get("wall_s", 0.0))
                 say(
                     f"[{title} {n_done}/{len(cells)}] {cell.label} done in {wall_s:.1f} s "
                     f"(estimated {minutes_text(secs[cell])}, measured/estimated "
