@@ -9,7 +9,7 @@ PPS datasets have one episode per tree extension, so a 10^5-transition dataset h
   written with h5py directly);
 - the time to read every episode back with ``minari.load_dataset(...).iterate_episodes()``.
 
-Usage: ``python baselines/bench_storage.py [--out baselines/results/storage.md]``.
+Usage: ``python -m baselines.bench_storage [--out baselines/results/storage.md]``.
 Each configuration runs in this process once (the slow ones take minutes).
 """
 
@@ -18,13 +18,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import shutil
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from baselines.env_vars import env_vars_set
 
 CASES = [  # (writer, episodes, steps per episode)
     ("pps-hdf5", 10_000, 10),
@@ -61,9 +62,20 @@ def _size(path: Path) -> int:
 
 
 def run_case(writer: str, n: int, h: int) -> dict:
-    """Write one dataset in a fresh Minari root and measure it."""
-    root = Path(tempfile.mkdtemp(prefix="pps-bench-"))
-    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    """Write one dataset in a fresh Minari root and measure it.
+
+    The root is a temporary directory, removed after; ``MINARI_DATASETS_PATH`` points at
+    it during the case and is put back as it was after.
+    """
+    with (
+        tempfile.TemporaryDirectory(prefix="pps-bench-") as tmp,
+        env_vars_set({"MINARI_DATASETS_PATH": tmp}),
+    ):
+        return _measure_case(writer, n, h, Path(tmp))
+
+
+def _measure_case(writer: str, n: int, h: int, root: Path) -> dict:
+    """:func:`run_case` in the Minari root ``root`` (``MINARI_DATASETS_PATH`` is set)."""
     import gymnasium as gym
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
@@ -118,7 +130,6 @@ def run_case(writer: str, n: int, h: int) -> dict:
         for e in eps
     )
     size = _size(root)
-    shutil.rmtree(root)
     return {
         "writer": writer,
         "episodes": n,
@@ -146,7 +157,7 @@ def main() -> None:
     lines = [
         "# Minari storage overhead per episode",
         "",
-        f"`python baselines/bench_storage.py` on {platform.node()} "
+        f"`python -m baselines.bench_storage` on {platform.node()} "
         f"({os.cpu_count()} cores), {time.strftime('%Y-%m-%d')}. One run per row.",
         "Episodes of Acrobot shape (4-D float64 observations and infos['state'], float32 actions).",
         "",

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import OneLineParser, emit, positive_int
+from baselines.env_vars import env_vars_set
 
 BATCH = 256
 
@@ -97,21 +98,9 @@ def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
     return 2 * n**3 * count / (time.perf_counter() - start) / 1e9
 
 
-@contextlib.contextmanager
-def _minari_root(root: str | None) -> Iterator[None]:
+def _minari_root(root: str | None) -> contextlib.AbstractContextManager[None]:
     """``MINARI_DATASETS_PATH`` set to ``root`` for the block (unchanged if ``None``)."""
-    if root is None:
-        yield
-        return
-    before = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = root
-    try:
-        yield
-    finally:
-        if before is None:
-            del os.environ["MINARI_DATASETS_PATH"]
-        else:
-            os.environ["MINARI_DATASETS_PATH"] = before
+    return env_vars_set({"MINARI_DATASETS_PATH": root})
 
 
 def bench_collector(algo: str, env: str, steps: int, dataset_id: str | None = None) -> float:

@@ -6,11 +6,12 @@ import contextlib
 import logging
 import os
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from baselines.cli_common import one_line
+from baselines.env_vars import env_vars_set
 from baselines.grid.cells import Cell
 from baselines.grid.presets import Preset
 from baselines.grid.workers import THREAD_VARS, init_worker, ray_cell, run_cell
@@ -24,19 +25,9 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 # --------------------------------------------------------------------------- executors
 
 
-@contextlib.contextmanager
-def _single_thread_env() -> Iterator[None]:
+def _single_thread_env() -> contextlib.AbstractContextManager[None]:
     """Thread variables set to 1 while worker processes are spawned (they inherit them)."""
-    old = {var: os.environ.get(var) for var in THREAD_VARS}
-    os.environ.update(dict.fromkeys(THREAD_VARS, "1"))
-    try:
-        yield
-    finally:
-        for var, value in old.items():
-            if value is None:
-                os.environ.pop(var, None)
-            else:
-                os.environ[var] = value
+    return env_vars_set(dict.fromkeys(THREAD_VARS, "1"))
 
 
 class LocalExecutor:
