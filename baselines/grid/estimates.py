@@ -336,8 +336,9 @@ def describe_progress(
 
     Per stage: the cells already finished and those to run, with their estimated worker-minutes; for
     the offline stage also the datasets that are not in the local Minari root, which it re-collects
-    first (collection is deterministic). The wall time is :func:`schedule_seconds` of each stage on
-    ``workers``, the stages one after the other, as :func:`baselines.reproduce.main` runs them.
+    first (collection is deterministic on one kind of CPU). The wall time is
+    :func:`schedule_seconds` of each stage on ``workers``, the stages one after the other, as
+    :func:`baselines.reproduce.main` runs them.
     Where finished cells in ``out`` recorded their wall times, a last line gives the same
     remainder at the pace they kept (:func:`measured_paces`: each cell at the median of its kind
     and env, else of its kind, else at ``speed``'s rates). Where some of them ran on a machine

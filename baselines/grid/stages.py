@@ -310,7 +310,7 @@ def offline_stage(
     if missing:
         say(
             f"offline: {len(missing)} datasets are not in the local Minari root; "
-            "re-running their collect cells first (collection is deterministic)"
+            "re-running their collect cells first (collection is deterministic on one kind of CPU)"
         )
         old = {c: read_json(collect_json_path(out, c)) for c in missing}
         sub = StageReport()
@@ -331,7 +331,8 @@ def offline_stage(
             if before is not None and before != result.get("coverage"):
                 print(
                     f"{PROG}: warning: {cell.label} gave coverage {result.get('coverage')} "
-                    f"this time, {before} before (collection not deterministic here?)",
+                    f"this time, {before} before (made on another kind of CPU? "
+                    "docs/getting-started.md)",
                     file=sys.stderr,
                 )
         lost = {f["cell"] for f in sub.failures}
