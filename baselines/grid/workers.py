@@ -30,12 +30,14 @@ from baselines.grid.presets import ALL_COLLECTORS, PPS_SAMPLERS, SB3_COLLECTORS,
 from pps_explore.provenance import host_info
 
 __all__ = [
+    "REPLACED_KEYS",
     "THREAD_VARS",
     "TIMING_KEYS",
     "dataset_ready",
     "init_worker",
     "missing_datasets",
     "ray_cell",
+    "replaced_summary",
     "run_cell",
 ]
 
@@ -200,7 +202,10 @@ def _collect(
     result["wall_s"] = time.perf_counter() - started
     result["host"] = host_info()
     path = collect_json_path(out, cell)
-    if not _same_but_timing(read_json(path), result):
+    old = read_json(path)
+    if not _same_but_timing(old, result):
+        if old is not None:
+            result["replaced"] = [*old.get("replaced", []), replaced_summary(old)]
         atomic_write_json(path, result)
     return result
 
@@ -208,19 +213,34 @@ def _collect(
 TIMING_KEYS = ("wall_s", "host")
 """A collect record's keys that say how long it took and on what, not what it made."""
 
+REPLACED_KEYS = ("steps", "episodes", "coverage", "tree_nodes", "wall_s", "host")
+"""What a collect record keeps, in its ``replaced`` list, of each record it replaced."""
+
+
+def replaced_summary(old: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`REPLACED_KEYS` of a collect record that a new collection replaces.
+
+    A re-collection that gives another dataset (on another kind of CPU the Acrobot's PPS
+    datasets can differ) replaces the cell's record; the new record's ``replaced`` list
+    keeps, oldest first, what each earlier record said it made, how long it took and on
+    what, so the numbers an earlier table was made of stay in the record.
+    """
+    return {k: old[k] for k in REPLACED_KEYS if k in old}
+
 
 def _same_but_timing(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> bool:
     """Whether a collect record on disk says all ``new`` says but for its :data:`TIMING_KEYS`.
 
     A re-collection (a fresh Minari root) that gives the same dataset keeps the record of
-    the first collection, its wall time and host with it, so committed results do not
-    change with each machine.
+    the first collection, its wall time and host with it (and its ``replaced`` list), so
+    committed results do not change with each machine.
     """
     if old is None:
         return False
     fresh = json.loads(json.dumps(dict(new), sort_keys=True, default=str))
-    return {k: v for k, v in old.items() if k not in TIMING_KEYS} == {
-        k: v for k, v in fresh.items() if k not in TIMING_KEYS
+    ignored = (*TIMING_KEYS, "replaced")
+    return {k: v for k, v in old.items() if k not in ignored} == {
+        k: v for k, v in fresh.items() if k not in ignored
     }
 
 

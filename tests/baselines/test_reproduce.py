@@ -52,7 +52,7 @@ from baselines.grid.outputs import (
 )
 from baselines.grid.presets import ENVS, PRESETS, config_differences
 from baselines.grid.stages import StageReport, offline_stage, run_cells, try_cell_lock
-from baselines.grid.workers import init_worker, run_cell
+from baselines.grid.workers import _same_but_timing, init_worker, replaced_summary, run_cell
 from baselines.plots import FEW_SEEDS
 from baselines.reproduce import main
 from pps_explore.provenance import host_info, source_info
@@ -243,6 +243,34 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert pps_curve.read_bytes() == old_pps
     assert record.read_bytes() == old_record  # the first collection's record, wall_s, host too
     assert (out / "returns.csv").read_bytes() == before["returns.csv"]
+
+    # A record of another dataset (as one made on another kind of CPU can be): the
+    # re-collection replaces it, keeps what it said in `replaced`, and the grid warns.
+    made = json.loads(old_record)
+    record.write_text(json.dumps({**made, "coverage": 99.5, "episodes": 1}))
+    pps_curve.unlink()
+    fifth = _run(
+        out, "--workers", "1", "--no-figures", "--stage", "offline", root=tmp_path / "fresh-2"
+    )
+    assert fifth.returncode == 0, fifth.stderr
+    assert (
+        f"warning: collect DoubleIntegrator/pps-s0 gave coverage {made['coverage']} this time, "
+        "99.5 before (made on another kind of CPU? docs/getting-started.md)"
+    ) in fifth.stderr
+    remade = json.loads(record.read_text())
+    assert (remade["coverage"], remade["episodes"]) == (made["coverage"], made["episodes"])
+    assert remade["host"] == host_info()
+    assert remade["replaced"] == [
+        {
+            "steps": made["steps"],
+            "episodes": 1,
+            "coverage": 99.5,
+            "tree_nodes": made["tree_nodes"],
+            "wall_s": made["wall_s"],
+            "host": {"cpu_model": "elsewhere"},
+        }
+    ]
+    assert pps_curve.read_bytes() == old_pps
 
 
 @pytest.mark.parametrize(
@@ -995,6 +1023,15 @@ def test_workers_bars_make_no_semaphore_an_interrupt_would_leak(init):
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
         seen = pool.submit(_semaphores_of_a_disabled_bar, init).result(timeout=120)
     assert seen == ([] if init else ["semaphore"])  # the default would leak; ours does not
+
+
+def test_a_record_that_matches_but_for_timing_and_history_is_kept():
+    made = {"coverage": 10.5, "episodes": 7, "wall_s": 3.0, "host": {"cpu_model": "a"}}
+    earlier = {**made, "replaced": [{"coverage": 11.0, "episodes": 8}]}
+    assert _same_but_timing(earlier, {**made, "wall_s": 4.0, "host": {"cpu_model": "b"}})
+    assert not _same_but_timing(earlier, {**made, "coverage": 10.6})
+    assert not _same_but_timing(None, made)
+    assert replaced_summary({**earlier, "curve": None, "env": "x"}) == made
 
 
 def test_run_cell_leaves_its_traceback(tmp_path):
