@@ -772,14 +772,13 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
     return texts
 
 
-def phrase_pattern(template: str, numbers: list[str] | None = None) -> re.Pattern[str]:
+def phrase_pattern(template: str) -> re.Pattern[str]:
     """``template`` as a pattern: any whitespace for its spaces, a group per ``{}``.
 
-    Each group matches any number, or, given ``numbers``, only those.
+    Each group matches any number (:data:`_NUMBER_TEXT`).
     """
     words = [re.escape(part) for part in template.split("{}")]
-    groups = [_NUMBER_TEXT] * (len(words) - 1) if numbers is None else map(re.escape, numbers)
-    body = words[0] + "".join(f"({g}){w}" for g, w in zip(groups, words[1:], strict=True))
+    body = words[0] + "".join(f"({_NUMBER_TEXT}){w}" for w in words[1:])
     return re.compile(re.sub(r"(\\ )+", r"\\s+", body))
 
 
@@ -799,15 +798,14 @@ def test_prose_quotes_the_committed_medians(quoted: QuotedMedians) -> None:
     )
 
 
-def test_phrase_pattern_spans_line_breaks_and_pins_the_numbers() -> None:
+def test_phrase_pattern_spans_line_breaks_and_captures_each_number() -> None:
     text = "medians 94.3, 77.8\nand -0.0 % here"
     assert phrase_pattern("medians {}, {} and {} %").search(text).groups() == (
         "94.3",
         "77.8",
         "-0.0",
     )
-    assert phrase_pattern("medians {}, {} and {} %", ["94.3", "77.8", "-0.0"]).search(text)
-    assert not phrase_pattern("medians {}, {} and {} %", ["94.3", "77.8", "0.0"]).search(text)
+    assert not phrase_pattern("medians {}, {} and {} %").search("medians 94.3, x and 1 %")
     assert not phrase_pattern("medians {} and {} %").search(text)
 
 
