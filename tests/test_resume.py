@@ -373,7 +373,8 @@ def test_a_run_resumed_on_another_kind_of_machine_says_so(minari_root) -> None:
         )
     saved = load_checkpoint(ckpt)
     assert saved.header["machines"] == [json.loads(json.dumps(machine_info()))]
-    other = {**machine_info(), "cpu_model": "Another CPU", "piqp_build": "avx512"}
+    build = "avx2" if machine_info()["piqp_build"] == "avx512" else "avx512"  # not this one's
+    other = {**machine_info(), "cpu_model": "Another CPU", "piqp_build": build}
     save_checkpoint(  # as if the first part had run on another kind of machine
         ckpt,
         header={**saved.header, "machines": [other]},
@@ -389,7 +390,7 @@ def test_a_run_resumed_on_another_kind_of_machine_says_so(minari_root) -> None:
         "pps-explore: warning: the checkpoint was made on another kind of machine (cpu_model "
         "'Another CPU' (here "
     )
-    assert "piqp_build 'avx512' (here " in warning[0]
+    assert f"piqp_build {build!r} (here {machine_info()['piqp_build']!r})" in warning[0]
     meta = minari.load_dataset("cli/moved-v0").storage.metadata
     assert [m["cpu_model"] for m in meta["explored_on_machines"]] == [
         "Another CPU",

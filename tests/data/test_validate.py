@@ -111,7 +111,8 @@ def test_machine_differences_names_what_differs():
     assert machine_differences(here, here) == []
     other = json.loads(json.dumps(here))
     other["platform"] = "another kernel"  # does not change an env step
-    other["piqp_build"] = "avx512"  # the planner's, not the replay's
+    build = "avx2" if here["piqp_build"] == "avx512" else "avx512"  # not this machine's
+    other["piqp_build"] = build  # the planner's, not the replay's
     other["cpu_count"] = 96
     other["packages"]["mujoco"] = "not installed"  # took no part where it was missing
     assert machine_differences(other, here) == []
@@ -124,7 +125,7 @@ def test_machine_differences_names_what_differs():
     other["packages"]["piqp"] = "0.5.0"  # exploring depends on PIQP and its build too
     assert machine_differences(other, here, planning=True) == [
         f"xla_flags '--xla_cpu_max_isa=SSE4_2' (here {here['xla_flags']!r})",
-        f"piqp_build 'avx512' (here {here['piqp_build']!r})",
+        f"piqp_build {build!r} (here {here['piqp_build']!r})",
         f"jax 0.4.30 (here {here['packages']['jax']})",
         f"piqp 0.5.0 (here {here['packages']['piqp']})",
     ]
