@@ -62,7 +62,11 @@ class StageReport:
     ran: list[dict[str, Any]] = field(default_factory=list)
     """The cells that finished here, in the order they did: ``cell`` (its label), ``wall_s``
     (its record's) and ``estimated_s`` (its estimate at this run's speed, as its progress
-    line printed it), so that ``run.json`` keeps each cell's measured/estimated ratio."""
+    line printed it), so that ``run.json`` keeps each cell's measured/estimated ratio. The
+    offline stage's list begins with the collect cells it re-ran (their labels say
+    ``collect``); their ``wall_s`` is this run's, which the collect record keeps only where
+    the dataset differed from the record's (a record the re-collection matches keeps the
+    first collection's time)."""
 
 
 def say(text: str) -> None:
@@ -326,6 +330,7 @@ def offline_stage(
         )
         report.recollected = sub.done
         report.worker_s += sub.worker_s
+        report.ran += sub.ran
         for cell, result in results.items():
             before = (old.get(cell) or {}).get("coverage")
             if before is not None and before != result.get("coverage"):

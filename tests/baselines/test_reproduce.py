@@ -237,7 +237,12 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert fourth.returncode == 0, fourth.stderr
     assert "1 datasets are not in the local Minari root" in fourth.stdout
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
-    assert len(json.loads((out / "run.json").read_text())["earlier_runs"]) == 3
+    fourth_run = json.loads((out / "run.json").read_text())
+    assert len(fourth_run["earlier_runs"]) == 3
+    recollect, offline = fourth_run["stages"]["offline"]["ran"]  # the re-collect ran too
+    assert recollect["cell"] == "collect DoubleIntegrator/pps-s0"
+    assert offline["cell"] == "offline DoubleIntegrator/pps-s0--d3rlpy-sac"
+    assert recollect["wall_s"] > 0 and recollect["estimated_s"] > 0
     assert not any(line.startswith("collect:") for line in fourth.stdout.splitlines())
     assert "warning" not in fourth.stderr
     assert pps_curve.read_bytes() == old_pps
