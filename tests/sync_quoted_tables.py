@@ -21,6 +21,7 @@ around the tables (counts, seeds, what a number means) is left to the person who
 from __future__ import annotations
 
 import argparse
+import bisect
 import re
 import sys
 from pathlib import Path
@@ -115,17 +116,29 @@ def synced(page: Path, text: str | None = None) -> str:
 
 
 def _with_medians(text: str, heading: str, template: str, numbers: list[str]) -> str:
-    """``text`` with the first ``template`` phrase after ``heading`` giving ``numbers``.
+    """``text`` with the first ``template`` phrase under ``heading`` giving ``numbers``.
 
-    Unchanged if the heading or the phrase is missing (``tests/test_docs.py`` says so).
+    The phrase is looked for where ``tests/test_docs.py`` looks for it: in the section the
+    heading opens, code fences left out (:func:`tests.test_docs.section`), so a phrase
+    after the section, or in a code block, is never the one rewritten. Unchanged if the
+    heading or the phrase is missing (``tests/test_docs.py`` says so).
     """
-    at = re.search(rf"^{re.escape(heading)}", text, flags=re.MULTILINE)
-    found = phrase_pattern(template).search(text, at.end()) if at else None
+    lines = text.splitlines()
+    numbered = section(lines, heading)
+    starts, at = [], 0
+    for _, line in numbered:
+        starts.append(at)
+        at += len(line) + 1
+    found = phrase_pattern(template).search("\n".join(line for _, line in numbered))
     if found is None:
         return text
     for group in range(len(numbers), 0, -1):  # from the end, so the spans before hold
-        text = text[: found.start(group)] + numbers[group - 1] + text[found.end(group) :]
-    return text
+        begin, end = found.span(group)
+        i = bisect.bisect_right(starts, begin) - 1  # a number never spans a line break
+        index, column = numbered[i][0] - 1, begin - starts[i]
+        line = lines[index]
+        lines[index] = line[:column] + numbers[group - 1] + line[column + end - begin :]
+    return "\n".join(lines) + ("\n" if text.endswith("\n") else "")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tests.sync_quoted_tables import main, synced, table_spans
+from tests.sync_quoted_tables import _with_medians, main, synced, table_spans
 from tests.test_docs import QUOTED_MEDIANS, QUOTED_TABLES, ROOT, median_texts, phrase_pattern
 
 PAGE = ROOT / "docs" / "reproduction.md"
@@ -62,3 +62,21 @@ def test_it_writes_a_moved_median_into_its_phrase_and_keeps_the_line_breaks() ->
     assert synced(PAGE, stale) == text
     wrapped = stale.replace(" against PPS's", "\nagainst PPS's", 1)  # a reflowed sentence
     assert synced(PAGE, wrapped) == text.replace(" against PPS's", "\nagainst PPS's", 1)
+
+
+def test_a_median_phrase_is_rewritten_only_in_its_section_and_outside_code() -> None:
+    """Where the test reads it: not in a code block, not under the next heading."""
+    template = "medians {} and {} %"
+    lines = ["## A", "```", "medians 1.0 and 2.0 %", "```", "text medians 3.0 and", "4.0 % end"]
+    lines += ["## B", "medians 5.0 and 6.0 %"]
+    text = "\n".join(lines) + "\n"
+    want = text.replace("medians 3.0 and\n4.0 %", "medians 7.5 and\n-0.1 %")
+    assert _with_medians(text, "## A", template, ["7.5", "-0.1"]) == want
+    after = "\n".join(["## A", "no phrase here", *lines[6:]]) + "\n"
+    assert _with_medians(after, "## A", template, ["7.5", "-0.1"]) == after
+    fenced = "\n".join(["## A", *lines[1:4], *lines[6:]]) + "\n"
+    assert _with_medians(fenced, "## A", template, ["7.5", "-0.1"]) == fenced
+    two = "## A\nmedians 3.0 and 4.0 %, medians 8.0 and 9.0 %\n"  # the first only
+    assert _with_medians(two, "## A", template, ["10.25", "1"]) == two.replace(
+        "3.0 and 4.0", "10.25 and 1"
+    )
