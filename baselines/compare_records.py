@@ -1,0 +1,163 @@
+r"""Whether this machine makes the datasets the committed collect records describe.
+
+Collection is deterministic on one kind of CPU, but on another the Acrobot's PPS
+datasets can come out otherwise (docs/getting-started.md). To find out what this machine
+makes, run the collect cells into a scratch out dir and Minari root, then compare their
+records with the committed ones::
+
+    MINARI_DATASETS_PATH=/tmp/check_minari .venv/bin/python -m baselines.reproduce \
+        --preset paper --stage collect --collectors pps --envs Acrobot-cont \
+        --out-dir /tmp/check --workers 1 --no-figures
+    .venv/bin/python -m baselines.compare_records /tmp/check
+
+Each cell gets one line: ``as recorded`` (the same steps, episodes, coverage and tree
+size), ``as a replaced record`` (what an earlier record of the cell said, which its
+``replaced`` list keeps: the machine that made that one made this dataset), ``differs``,
+or ``no committed record``. Each line names the CPU the committed record says it ran on
+(``host``; records made before 2026-12-18 do not say), told against this one.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from baselines.cli_common import OneLineParser, fail
+from baselines.grid.workers import REPLACED_KEYS, TIMING_KEYS
+from pps_explore.provenance import host_info
+
+__all__ = ["OUTCOME_KEYS", "Comparison", "compare", "main"]
+
+PROG = "python -m baselines.compare_records"
+
+OUTCOME_KEYS = tuple(k for k in REPLACED_KEYS if k not in TIMING_KEYS)
+"""What a collect record says of the dataset it made (not of how long it took, or where)."""
+
+DEFAULT_COMMITTED = Path(__file__).resolve().parent / "results" / "paper"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One collect cell of a scratch out dir against its committed record."""
+
+    cell: str
+    """``<env>/<collector>-s<seed>``, the record's path under ``cells/collect/``."""
+    verdict: str
+    """``as recorded``, ``as a replaced record``, ``differs`` or ``no committed record``."""
+    here: dict[str, Any]
+    """The scratch record's :data:`OUTCOME_KEYS`."""
+    recorded: dict[str, Any]
+    """The committed record's :data:`OUTCOME_KEYS` (``{}`` where there is none)."""
+    recorded_host: str
+    """The CPU the committed record ran on, as its ``host`` says, or ``not recorded``."""
+
+    def line(self) -> str:
+        """The cell's line of the report."""
+        text = f"{self.cell}: {self.verdict} ({_outcome(self.here)}"
+        if self.verdict != "as recorded" and self.recorded:
+            text += f"; the record: {_outcome(self.recorded)}"
+        if self.recorded:
+            text += f"; the record was made on {self.recorded_host}"
+        return text + ")"
+
+
+def _outcome(values: Mapping[str, Any]) -> str:
+    parts = []
+    if values.get("coverage") is not None:
+        parts.append(f"coverage {values['coverage']:.2f} %")
+    if values.get("episodes") is not None:
+        parts.append(f"{values['episodes']:,} episodes")
+    if values.get("tree_nodes") is not None:
+        parts.append(f"{values['tree_nodes']:,} tree nodes")
+    return ", ".join(parts) or "no outcome recorded"
+
+
+def _host(record: Mapping[str, Any], here: Mapping[str, Any]) -> str:
+    """The CPU a record names (its ``host``), told against this one (``here``)."""
+    host = record.get("host")
+    if not isinstance(host, Mapping):
+        return "a CPU not recorded"
+    if {k: host.get(k) for k in here} == dict(here):
+        return "this kind of CPU"
+    theirs, ours = set(host.get("cpu_vector_flags") or []), set(here.get("cpu_vector_flags", []))
+    text = f"another kind of CPU: {host.get('cpu_model') or 'unnamed'}"
+    if host.get("cpu_model") != here.get("cpu_model"):
+        text += f" (this one: {here.get('cpu_model') or 'unnamed'})"
+    if theirs - ours:
+        text += f", with {', '.join(sorted(theirs - ours))}, which this one lacks"
+    if ours - theirs:
+        text += f", without {', '.join(sorted(ours - theirs))}"
+    return text
+
+
+def _outcomes(record: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: record[k] for k in OUTCOME_KEYS if k in record}
+
+
+def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparison]:
+    """Each collect record under ``scratch/cells/collect`` against ``committed``'s.
+
+    Args:
+        scratch: The out dir a ``baselines.reproduce --stage collect`` run wrote.
+        committed: The out dir of the committed results (the paper preset's).
+
+    Returns:
+        One :class:`Comparison` per scratch record, sorted by cell.
+
+    Raises:
+        ValueError: ``scratch`` holds no collect record.
+    """
+    paths = sorted((scratch / "cells" / "collect").glob("*/*.json"))
+    if not paths:
+        raise ValueError(
+            f"{scratch} holds no collect records (cells/collect/<env>/<cell>.json); "
+            "give the --out-dir of a `baselines.reproduce --stage collect` run"
+        )
+    this = host_info()
+    found = []
+    for path in paths:
+        cell = f"{path.parent.name}/{path.stem}"
+        here = _outcomes(json.loads(path.read_text(encoding="utf-8")))
+        other = committed / "cells" / "collect" / path.parent.name / path.name
+        if not other.is_file():
+            found.append(Comparison(cell, "no committed record", here, {}, ""))
+            continue
+        record = json.loads(other.read_text(encoding="utf-8"))
+        if here == _outcomes(record):
+            verdict = "as recorded"
+        elif any(here == _outcomes(r) for r in record.get("replaced", [])):
+            verdict = "as a replaced record"
+        else:
+            verdict = "differs"
+        found.append(Comparison(cell, verdict, here, _outcomes(record), _host(record, this)))
+    return found
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print a line per cell and a summary; exit status 0 (2 on bad input)."""
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    parser.add_argument("scratch", type=Path, help="the out dir of the collect run to check")
+    parser.add_argument(
+        "--committed",
+        type=Path,
+        default=DEFAULT_COMMITTED,
+        help="the out dir of the records to compare with (default: the paper preset's)",
+    )
+    args = parser.parse_args(argv)
+    try:
+        found = compare(args.scratch, args.committed)
+    except ValueError as exc:
+        fail(PROG, str(exc))
+    for comparison in found:
+        print(comparison.line())
+    counts = Counter(c.verdict for c in found)
+    print(f"{len(found)} cells: " + ", ".join(f"{n} {v}" for v, n in counts.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
