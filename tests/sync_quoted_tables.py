@@ -3,9 +3,10 @@
 ``tests/test_docs.py`` checks that every table listed in its ``QUOTED_TABLES`` equals,
 cell for cell, the committed ``baselines/results/<dir>/coverage.md`` or ``returns.md``
 it quotes, and that a table's bold cells are each row's best medians, and that each
-phrase of ``QUOTED_MEDIANS`` gives the medians it names. After a grid run changes those
-files, this rewrites the quoted tables and those phrases' numbers from them so that
-nobody copies numbers by hand::
+phrase of ``QUOTED_MEDIANS`` gives the medians it names, and each of ``QUOTED_SEEDS`` the
+seeds that have run. After a grid run changes those files, this rewrites the quoted
+tables and those phrases' numbers and seed lists from them so that nobody copies them
+by hand::
 
     .venv/bin/python -m tests.sync_quoted_tables          # rewrite the pages
     .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale
@@ -15,7 +16,8 @@ choice of columns, but for a "By seed" table a seed's column that the committed 
 fills is added; its rows become the committed table's rows, in their order. A page
 table that bolds anything gets each row's best median bolded again (the rule that
 ``bold_errors`` checks); one that bolds nothing stays plain. The rest of the prose
-around the tables (counts, seeds, what a number means) is left to the person who runs it.
+around the tables (the other counts and seed lists, what a number means) is left to the
+person who runs it.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from pathlib import Path
 from tests.test_docs import (
     _NUMBER_TEXT,
     QUOTED_MEDIANS,
+    QUOTED_SEEDS,
     QUOTED_TABLES,
     ROOT,
     Quoted,
@@ -40,6 +43,8 @@ from tests.test_docs import (
     median_texts,
     phrase_pattern,
     section,
+    seed_list_text,
+    seeds_pattern,
 )
 
 _NUMBER = re.compile(rf"^({_NUMBER_TEXT})")
@@ -112,6 +117,10 @@ def synced(page: Path, text: str | None = None) -> str:
     for medians in QUOTED_MEDIANS:
         if ROOT / medians.page == page:
             text = _with_medians(text, medians.heading, medians.template, median_texts(medians))
+    for seeds in QUOTED_SEEDS:
+        if ROOT / seeds.page == page:
+            lists = [seed_list_text(wanted) for wanted in seeds.lists]
+            text = _with_seeds(text, seeds.heading, seeds.template, lists)
     return text
 
 
@@ -123,21 +132,38 @@ def _with_medians(text: str, heading: str, template: str, numbers: list[str]) ->
     after the section, or in a code block, is never the one rewritten. Unchanged if the
     heading or the phrase is missing (``tests/test_docs.py`` says so).
     """
+    return _with_groups(text, heading, phrase_pattern(template), numbers)
+
+
+def _with_seeds(text: str, heading: str, template: str, lists: list[str]) -> str:
+    """``text`` with the first ``template`` phrase under ``heading`` giving ``lists``.
+
+    As :func:`_with_medians`, for the seed lists of a ``QUOTED_SEEDS`` phrase; a list
+    that ran over a line break is written on the first of its lines.
+    """
+    return _with_groups(text, heading, seeds_pattern(template), lists)
+
+
+def _with_groups(text: str, heading: str, pattern: re.Pattern[str], values: list[str]) -> str:
+    """``text`` with the groups of ``pattern``'s first match under ``heading`` replaced."""
     lines = text.splitlines()
     numbered = section(lines, heading)
     starts, at = [], 0
     for _, line in numbered:
         starts.append(at)
         at += len(line) + 1
-    found = phrase_pattern(template).search("\n".join(line for _, line in numbered))
+    found = pattern.search("\n".join(line for _, line in numbered))
     if found is None:
         return text
-    for group in range(len(numbers), 0, -1):  # from the end, so the spans before hold
+    for group in range(len(values), 0, -1):  # from the end, so the spans before hold
         begin, end = found.span(group)
-        i = bisect.bisect_right(starts, begin) - 1  # a number never spans a line break
-        index, column = numbered[i][0] - 1, begin - starts[i]
-        line = lines[index]
-        lines[index] = line[:column] + numbers[group - 1] + line[column + end - begin :]
+        first, last = (bisect.bisect_right(starts, at) - 1 for at in (begin, end))
+        if numbered[last][0] - numbered[first][0] != last - first:  # across a code block
+            return text
+        index = numbered[first][0] - 1
+        head = lines[index][: begin - starts[first]]
+        tail = lines[numbered[last][0] - 1][end - starts[last] :]
+        lines[index : numbered[last][0]] = [head + values[group - 1] + tail]
     return "\n".join(lines) + ("\n" if text.endswith("\n") else "")
 
 
@@ -146,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if stale")
     args = parser.parse_args(argv)
     stale = []
-    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS)}):
+    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS)}):
         text = synced(page)
         if text != page.read_text(encoding="utf-8"):
             stale.append(page.relative_to(ROOT).as_posix())

@@ -772,13 +772,13 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
     return texts
 
 
-def phrase_pattern(template: str) -> re.Pattern[str]:
+def phrase_pattern(template: str, group: str = _NUMBER_TEXT) -> re.Pattern[str]:
     """``template`` as a pattern: any whitespace for its spaces, a group per ``{}``.
 
-    Each group matches any number (:data:`_NUMBER_TEXT`).
+    Each group matches ``group``: by default any number (:data:`_NUMBER_TEXT`).
     """
     words = [re.escape(part) for part in template.split("{}")]
-    body = words[0] + "".join(f"({_NUMBER_TEXT}){w}" for w in words[1:])
+    body = words[0] + "".join(f"({group}){w}" for w in words[1:])
     return re.compile(re.sub(r"(\\ )+", r"\\s+", body))
 
 
@@ -807,6 +807,159 @@ def test_phrase_pattern_spans_line_breaks_and_captures_each_number() -> None:
     )
     assert not phrase_pattern("medians {}, {} and {} %").search("medians 94.3, x and 1 %")
     assert not phrase_pattern("medians {} and {} %").search(text)
+
+
+@dataclass(frozen=True)
+class SeedList:
+    """One seed list a sentence gives: the seeds (by env) that the methods have run, or not.
+
+    ``methods`` are rows of the by-seed table of ``results/<results>/<table>``; a seed
+    counts as run on an env where each of them has a value there (not ``-``). With
+    ``missing`` the list is of the seeds not run yet, out of the seed columns of the
+    preset's ``coverage.md`` by-seed table (all of the preset's seeds).
+    """
+
+    results: str
+    table: str
+    methods: tuple[str, ...]
+    missing: bool = False
+
+
+@dataclass(frozen=True)
+class QuotedSeeds:
+    """Seed lists a page's prose gives for what the grid has run: one phrase of it.
+
+    ``template`` has a ``{}`` per entry of ``lists``, each filled with :func:`seeds_text`
+    of that list, and must appear in the section under ``heading`` (spaces and line
+    breaks counting as any whitespace), so that a grid run that adds a seed fails until
+    the prose says so (``python -m tests.sync_quoted_tables`` writes it in).
+    """
+
+    page: str
+    heading: str
+    template: str
+    lists: tuple[SeedList, ...]
+
+
+ENV_PROSE = {
+    _DI: "the double integrator",
+    _ARM: "the arm",
+    _ACRO: "the Acrobot",
+    _CAR: "the car",
+}
+"""How prose names each env row of the results tables."""
+
+QUOTED_SEEDS = (
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "has run SAC on them at seeds {}, online DDPG and SAC at seeds {}, and SAC on",
+        (
+            SeedList("paper", "returns.md", ("PPS",)),
+            SeedList("paper", "returns.md", ("DDPG", "SAC")),
+        ),
+    ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "**Not run yet:** online DDPG and SAC at seeds {}, SAC on the PPS data at seeds {},",
+        (
+            SeedList("paper", "returns.md", ("DDPG", "SAC"), missing=True),
+            SeedList("paper", "returns.md", ("PPS",), missing=True),
+        ),
+    ),
+)
+
+
+def seed_ranges(seeds: list[int]) -> str:
+    """``[0, 1, 2, 5, 7, 8]`` as ``0-2, 5 and 7-8``; ``none`` for no seed."""
+    runs: list[list[int]] = []
+    for seed in sorted(seeds):
+        if runs and seed == runs[-1][-1] + 1:
+            runs[-1].append(seed)
+        else:
+            runs.append([seed])
+    parts = [f"{r[0]}-{r[-1]}" if len(r) > 1 else str(r[0]) for r in runs]
+    return _and(parts) or "none"
+
+
+def _and(parts: list[str]) -> str:
+    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else "".join(parts)
+
+
+def seeds_text(by_env: dict[str, list[int]]) -> str:
+    """The seeds of each env as prose: the most envs' list, then the others in brackets.
+
+    ``{DI: [0, 1], ARM: [0, 1], ACRO: [0, 1, 2]}`` gives ``0-1 (0-2 on the Acrobot)``.
+    Envs (in the table's row order) that share a list are named together; the list most
+    envs share (the first such, at a tie) is the one said first.
+    """
+    groups: dict[str, list[str]] = {}
+    for env, seeds in by_env.items():
+        groups.setdefault(seed_ranges(seeds), []).append(ENV_PROSE.get(env, env))
+    main = max(groups, key=lambda text: len(groups[text]))
+    others = [f"{text} on {_and(envs)}" for text, envs in groups.items() if text != main]
+    return main + (f" ({'; '.join(others)})" if others else "")
+
+
+def seed_list_text(wanted: SeedList) -> str:
+    """:func:`seeds_text` of what ``wanted`` names, from its committed by-seed table."""
+    source = ROOT / "baselines" / "results" / wanted.results / wanted.table
+    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[1]
+    coverage = ROOT / "baselines" / "results" / wanted.results / "coverage.md"
+    every = [
+        int(t) for t in markdown_tables(coverage.read_text(encoding="utf-8").splitlines())[1][0][2:]
+    ]
+    seeds = [int(t) for t in table[0][2:]]
+    ran: dict[str, dict[str, set[int]]] = {}
+    for row in table[1:]:
+        done = {s for s, cell in zip(seeds, row[2:], strict=True) if cell != "-"}
+        ran.setdefault(row[0], {})[row[1]] = done
+    by_env = {}
+    for env, methods in ran.items():
+        sets = [methods.get(m, set()) for m in wanted.methods]
+        assert all(s == sets[0] for s in sets), (
+            f"{rel(source)}: {env} has other seeds for each of {wanted.methods}; "
+            "a sentence cannot give one list for them"
+        )
+        by_env[env] = sorted(set(every) - sets[0]) if wanted.missing else sorted(sets[0])
+    return seeds_text(by_env)
+
+
+def seeds_pattern(template: str) -> re.Pattern[str]:
+    """:func:`phrase_pattern` with a group per ``{}`` that takes the least text it can."""
+    return phrase_pattern(template, r"[\s\S]+?")
+
+
+@pytest.mark.parametrize(
+    "quoted", QUOTED_SEEDS, ids=lambda q: f"{q.page}:{q.template.split('{}')[0].strip()}"
+)
+def test_prose_gives_the_seeds_that_have_run(quoted: QuotedSeeds) -> None:
+    """A seed list a sentence gives is what the committed by-seed tables hold."""
+    text = "\n".join(section_lines(ROOT / quoted.page, quoted.heading))
+    found = seeds_pattern(quoted.template).search(text)
+    assert found, f"{quoted.page}: no {quoted.template!r} under {quoted.heading!r}"
+    want = [seed_list_text(s) for s in quoted.lists]
+    got = [" ".join(g.split()) for g in found.groups()]
+    assert got == want, (
+        f"{quoted.page}: {quoted.template!r} gives {got}, the results tables {want} "
+        "(python -m tests.sync_quoted_tables writes them in)"
+    )
+
+
+def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
+    assert seed_ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5 and 7-8" and seed_ranges([]) == "none"
+    assert seed_ranges([3]) == "3" and seed_ranges([4, 3]) == "3-4"
+    four = {_DI: [0, 1], _ARM: [0, 1], _ACRO: [0, 1, 2], _CAR: [0, 1, 2]}
+    assert seeds_text(four) == "0-1 (0-2 on the Acrobot and the car)"  # a tie: the first
+    assert seeds_text({**four, _ARM: [0, 1, 2]}) == "0-2 (0-1 on the double integrator)"
+    assert seeds_text({_DI: [1], _ARM: [], _ACRO: [1], _CAR: [5, 6]}) == (
+        "1 (none on the arm; 5-6 on the car)"
+    )
+    assert seeds_text(dict.fromkeys(four, [0, 1, 2])) == "0-2"
+    assert seeds_pattern("at seeds {}, and").search("at seeds 0-3 (0-5\non X), and").groups() == (
+        "0-3 (0-5\non X)",
+    )
 
 
 _ROW_KEY = {"env", "environment"}

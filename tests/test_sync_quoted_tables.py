@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
-from tests.sync_quoted_tables import _with_medians, main, synced, table_spans
-from tests.test_docs import QUOTED_MEDIANS, QUOTED_TABLES, ROOT, median_texts, phrase_pattern
+from tests.sync_quoted_tables import _with_medians, _with_seeds, main, synced, table_spans
+from tests.test_docs import (
+    QUOTED_MEDIANS,
+    QUOTED_SEEDS,
+    QUOTED_TABLES,
+    ROOT,
+    median_texts,
+    phrase_pattern,
+    seed_list_text,
+    seeds_pattern,
+)
 
 PAGE = ROOT / "docs" / "reproduction.md"
 
 
 def test_it_leaves_the_committed_pages_as_they_are() -> None:
-    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS)}):
+    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS)}):
         assert synced(page) == page.read_text(encoding="utf-8"), page
     assert main(["--check"]) == 0
 
@@ -80,3 +89,22 @@ def test_a_median_phrase_is_rewritten_only_in_its_section_and_outside_code() -> 
     assert _with_medians(two, "## A", template, ["10.25", "1"]) == two.replace(
         "3.0 and 4.0", "10.25 and 1"
     )
+
+
+def test_it_writes_the_seeds_that_have_run_into_their_phrase() -> None:
+    text = PAGE.read_text(encoding="utf-8")
+    quoted = QUOTED_SEEDS[0]
+    found = seeds_pattern(quoted.template).search(text)
+    want = [seed_list_text(s) for s in quoted.lists]
+    assert found and [" ".join(g.split()) for g in found.groups()] == want
+    stale = text[: found.start(2)] + "0-1 (0-2\non the car)" + text[found.end(2) :]
+    assert synced(PAGE, stale) == text  # as a sentence read before a grid run, reflowed
+
+
+def test_a_seed_list_over_a_line_break_is_written_on_its_first_line() -> None:
+    template = "at seeds {}, and"
+    text = "## A\nrun at seeds 0-1 (0-2\non the car), and more\n## B\nat seeds 5, and\n"
+    want = "## A\nrun at seeds 0-3, and more\n## B\nat seeds 5, and\n"
+    assert _with_seeds(text, "## A", template, ["0-3"]) == want
+    fenced = "## A\nat seeds 1\n```\nx\n```\n2, and\n"  # across a code block: left alone
+    assert _with_seeds(fenced, "## A", template, ["0-3"]) == fenced
