@@ -157,7 +157,7 @@ def _with_groups(text: str, heading: str, pattern: re.Pattern[str], values: list
         return text
     for group in range(len(values), 0, -1):  # from the end, so the spans before hold
         begin, end = found.span(group)
-        first, last = (bisect.bisect_right(starts, at) - 1 for at in (begin, end))
+        first, last = (bisect.bisect_right(starts, pos) - 1 for pos in (begin, end))
         if numbered[last][0] - numbered[first][0] != last - first:  # across a code block
             return text
         index = numbered[first][0] - 1
@@ -179,7 +179,8 @@ def main(argv: list[str] | None = None) -> int:
             if not args.check:
                 page.write_text(text, encoding="utf-8")
     verb = "stale" if args.check else "rewritten"
-    print(f"{verb}: {', '.join(stale)}" if stale else "all quoted tables and medians are current")
+    current = "all quoted tables, medians and seed lists are current"
+    print(f"{verb}: {', '.join(stale)}" if stale else current)
     return 1 if stale and args.check else 0
 
 
