@@ -53,7 +53,8 @@ class Comparison:
     recorded: dict[str, Any]
     """The committed record's :data:`OUTCOME_KEYS` (``{}`` where there is none)."""
     recorded_host: str
-    """The CPU the committed record ran on, as its ``host`` says, or ``not recorded``."""
+    """The CPU the committed record ran on, as its ``host`` says against this one (``a CPU
+    not recorded`` where it has none; ``""`` where there is no committed record)."""
 
     def line(self) -> str:
         """The cell's line of the report."""
@@ -81,7 +82,7 @@ def _host(record: Mapping[str, Any], here: Mapping[str, Any]) -> str:
     host = record.get("host")
     if not isinstance(host, Mapping):
         return "a CPU not recorded"
-    if {k: host.get(k) for k in here} == dict(here):
+    if dict(host) == dict(here):  # the rule of --describe's `on this host` line
         return "this kind of CPU"
     theirs, ours = set(host.get("cpu_vector_flags") or []), set(here.get("cpu_vector_flags", []))
     text = f"another kind of CPU: {host.get('cpu_model') or 'unnamed'}"
