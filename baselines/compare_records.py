@@ -19,13 +19,13 @@ or ``no committed record``. Each line names the CPU the committed record says it
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from baselines.atomic import read_json
 from baselines.cli_common import OneLineParser, fail
 from baselines.grid.workers import REPLACED_KEYS, TIMING_KEYS
 from pps_explore.provenance import host_info
@@ -99,6 +99,17 @@ def _outcomes(record: Mapping[str, Any]) -> dict[str, Any]:
     return {k: record[k] for k in OUTCOME_KEYS if k in record}
 
 
+def _record(path: Path) -> dict[str, Any]:
+    """The collect record in ``path``; ValueError naming the file if it is not one."""
+    record = read_json(path)
+    if not isinstance(record, dict):
+        raise ValueError(
+            f"{path} is not a collect record (a JSON object); "
+            "rerun its cell or restore the file from git"
+        )
+    return record
+
+
 def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparison]:
     """Each collect record under ``scratch/cells/collect`` against ``committed``'s.
 
@@ -110,7 +121,7 @@ def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparis
         One :class:`Comparison` per scratch record, sorted by cell.
 
     Raises:
-        ValueError: ``scratch`` holds no collect record.
+        ValueError: ``scratch`` holds no collect record, or a record is not JSON.
     """
     paths = sorted((scratch / "cells" / "collect").glob("*/*.json"))
     if not paths:
@@ -122,12 +133,12 @@ def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparis
     found = []
     for path in paths:
         cell = f"{path.parent.name}/{path.stem}"
-        here = _outcomes(json.loads(path.read_text(encoding="utf-8")))
+        here = _outcomes(_record(path))
         other = committed / "cells" / "collect" / path.parent.name / path.name
         if not other.is_file():
             found.append(Comparison(cell, "no committed record", here, {}, ""))
             continue
-        record = json.loads(other.read_text(encoding="utf-8"))
+        record = _record(other)
         if here == _outcomes(record):
             verdict = "as recorded"
         elif any(here == _outcomes(r) for r in record.get("replaced", [])):

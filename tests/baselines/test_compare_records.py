@@ -79,6 +79,21 @@ def test_an_out_dir_without_collect_records_is_one_line_and_status_2(tmp_path: P
     ]
 
 
+def test_a_record_that_is_not_json_is_named_in_one_line_and_status_2(tmp_path: Path) -> None:
+    scratch, committed = tmp_path / "scratch", tmp_path / "committed"
+    _record(scratch, "pps-s0", **MADE)
+    broken = committed / "cells" / "collect" / "Acrobot-cont" / "pps-s0.json"
+    broken.parent.mkdir(parents=True)
+    broken.write_text('{"steps": 100, "episo')  # cut off mid-write
+    args = [str(scratch), "--committed", str(committed)]
+    done = run_module("baselines.compare_records", args, tmp_path / "minari")
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == [
+        f"python -m baselines.compare_records: error: {broken} is not a collect record "
+        "(a JSON object); rerun its cell or restore the file from git"
+    ]
+
+
 def test_two_collections_on_this_machine_are_as_recorded(tmp_path: Path) -> None:
     """The real thing: the smoke preset's collect cell twice, in two Minari roots."""
     outs = []
