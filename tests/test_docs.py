@@ -962,6 +962,48 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
     )
 
 
+DESCRIBE_LINES = ("remaining", "at the pace", "on this host")
+"""The lines of ``--describe``'s progress block whose hours the summary quotes, in order."""
+
+_DESCRIBE_HOURS = re.compile(r"^\s*(?P<line>[a-z ]+?)\s+~[\d,]+ worker-minutes, ~(?P<h>[\d.]+) h ")
+
+
+def describe_hours(path: Path) -> list[str]:
+    """The hours of :data:`DESCRIBE_LINES` in the one ``--describe`` progress block of ``path``.
+
+    That block is the ``text`` fence that starts with ``progress in``: the command's
+    committed output.
+    """
+    blocks = [
+        b for b in parse_blocks(path) if b.lang == "text" and b.code.startswith("progress in ")
+    ]
+    assert len(blocks) == 1, f"{rel(path)}: {len(blocks)} --describe progress blocks, not 1"
+    hours = {}
+    for line in blocks[0].code.splitlines():
+        m = _DESCRIBE_HOURS.match(line)
+        if m:
+            hours[m["line"]] = m["h"]
+    assert set(DESCRIBE_LINES) <= set(hours), f"{blocks[0].label}: lines {sorted(hours)}"
+    return [hours[name] for name in DESCRIBE_LINES]
+
+
+def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
+    """What the summary says is left costs what the ``--describe`` block below says."""
+    page = ROOT / "docs" / "reproduction.md"
+    text = "\n".join(section_lines(page, "## Where it stands"))
+    template = (
+        "(`--describe` below: about {} hours with 2 workers on this machine at its measured "
+        "speed, about {} at the pace the finished cells kept, about {} at this machine's "
+        "own pace)"
+    )
+    found = phrase_pattern(template).search(text)
+    assert found, f"docs/reproduction.md: no {template!r} under '## Where it stands'"
+    assert list(found.groups()) == describe_hours(page), (
+        f"the summary quotes {list(found.groups())} hours, the --describe block "
+        f"{describe_hours(page)}"
+    )
+
+
 _ROW_KEY = {"env", "environment"}
 """Titles of the first column: the row's env, the key rows are matched by."""
 _SUB_KEY = {"collector", "method"}
