@@ -1145,6 +1145,27 @@ def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
     assert not errors, f"{quoted.page}: bold is not the row's best:\n" + "\n".join(errors)
 
 
+VERBATIM_TABLES = (("docs/planner.md", "## Coverage at 10^5 transitions", "coverage_pps.md"),)
+"""Tables a page copies whole, cell for cell: (page, heading, ``baselines/results/`` file).
+
+Their rows are keyed by more than the env (the arm has a row per horizon), so
+:data:`QUOTED_TABLES`' env-keyed comparison does not fit them.
+"""
+
+
+@pytest.mark.parametrize("page, heading, table", VERBATIM_TABLES)
+def test_verbatim_tables_equal_the_committed_ones(page: str, heading: str, table: str) -> None:
+    """A results table copied whole onto a page is the committed one, row for row."""
+    tables = markdown_tables(section_lines(ROOT / page, heading))
+    assert tables, f"{page}: no table under {heading!r}"
+    source = ROOT / "baselines" / "results" / table
+    committed = markdown_tables(source.read_text(encoding="utf-8").splitlines())[0]
+    assert tables[0] == committed, (
+        f"{page} under {heading!r} differs from {rel(source)} "
+        "(copy it from `python baselines/coverage_grid.py --summary` of its CSV)"
+    )
+
+
 def test_section_lines_end_at_a_heading_not_at_a_comment_in_code(tmp_path) -> None:
     page = tmp_path / "page.md"
     page.write_text("## A\n```bash\n# a comment\n```\n| env |\n### A.1\n| x |\n## B\n| y |\n")
