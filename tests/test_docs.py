@@ -756,6 +756,22 @@ QUOTED_MEDIANS = (
         "returns.md",
         ((_ARM, "PPS"), (_ARM, "SAC(D_SAC)")),
     ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Why our DDPG",
+        "(Table 1's medians, over every seed run: {} against {} % and {} against {} %)",
+        "paper",
+        "coverage.md",
+        ((_CAR, "PPS"), (_CAR, "DDPG"), (_ARM, "PPS"), (_ARM, "DDPG")),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Why our DDPG",
+        "the arm ({} vs 17.4 %) and the car ({} vs 47.5 %), but less of the Acrobot ({} vs",
+        "paper",
+        "coverage.md",
+        ((_ARM, "PPS"), (_CAR, "PPS"), (_ACRO, "PPS")),
+    ),
 )
 
 
