@@ -985,22 +985,40 @@ _DESCRIBE_HOURS = re.compile(r"^\s*(?P<line>[a-z ]+?)\s+~[\d,]+ worker-minutes, 
 
 
 def describe_hours(path: Path) -> list[str]:
-    """The hours of :data:`DESCRIBE_LINES` in the one ``--describe`` progress block of ``path``.
+    """The hours of :data:`DESCRIBE_LINES` in the ``--describe`` block of ``path``."""
+    block = describe_block(path)
+    hours = {}
+    for line in block.code.splitlines():
+        m = _DESCRIBE_HOURS.match(line)
+        if m:
+            hours[m["line"]] = m["h"]
+    assert set(DESCRIBE_LINES) <= set(hours), f"{block.label}: lines {sorted(hours)}"
+    return [hours[name] for name in DESCRIBE_LINES]
 
-    That block is the ``text`` fence that starts with ``progress in``: the command's
-    committed output.
-    """
+
+def describe_block(path: Path) -> Block:
+    """The one ``--describe`` progress block of ``path``: the ``text`` fence of its output."""
     blocks = [
         b for b in parse_blocks(path) if b.lang == "text" and b.code.startswith("progress in ")
     ]
     assert len(blocks) == 1, f"{rel(path)}: {len(blocks)} --describe progress blocks, not 1"
-    hours = {}
-    for line in blocks[0].code.splitlines():
-        m = _DESCRIBE_HOURS.match(line)
-        if m:
-            hours[m["line"]] = m["h"]
-    assert set(DESCRIBE_LINES) <= set(hours), f"{blocks[0].label}: lines {sorted(hours)}"
-    return [hours[name] for name in DESCRIBE_LINES]
+    return blocks[0]
+
+
+def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> None:
+    """docs/baselines.md's example of the speed factor is the one reproduction.md shows."""
+    block = describe_block(ROOT / "docs" / "reproduction.md")
+    shown = re.search(r"measured rates x([\d.]+) \(this machine's speed\)", block.code)
+    assert shown, f"{block.label}: no speed factor"
+    template = (
+        "(`at the reference machine's measured rates x{} (this machine's speed)` in "
+        "docs/reproduction.md's `--describe` output)"
+    )
+    found = phrase_pattern(template).search((ROOT / "docs" / "baselines.md").read_text())
+    assert found, f"docs/baselines.md: no {template!r}"
+    assert found.group(1) == shown.group(1), (
+        f"docs/baselines.md quotes x{found.group(1)}, {block.label} shows x{shown.group(1)}"
+    )
 
 
 def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
