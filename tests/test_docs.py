@@ -758,6 +758,14 @@ QUOTED_MEDIANS = (
     ),
     QuotedMedians(
         "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "on the arm SAC on SAC's data has the best median ({}, online SAC {};",
+        "paper",
+        "returns.md",
+        ((_ARM, "SAC(D_SAC)"), (_ARM, "SAC")),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
         "### Why our DDPG",
         "(Table 1's medians, over every seed run: {} against {} % and {} against {} %)",
         "paper",
