@@ -853,10 +853,11 @@ class SeedList:
 class QuotedSeeds:
     """Seed lists a page's prose gives for what the grid has run: one phrase of it.
 
-    ``template`` has a ``{}`` per entry of ``lists``, each filled with :func:`seeds_text`
-    of that list, and must appear in the section under ``heading`` (spaces and line
-    breaks counting as any whitespace), so that a grid run that adds a seed fails until
-    the prose says so (``python -m tests.sync_quoted_tables`` writes it in).
+    ``template`` has a ``{}`` per entry of ``lists``, each filled with
+    :func:`seed_list_text` of that list (``seed 9 (8-9 on the arm)``, ``seeds 0-5 (0-3 on
+    the arm)``), and must appear in the section under ``heading`` (spaces and line breaks
+    counting as any whitespace), so that a grid run that adds a seed fails until the
+    prose says so (``python -m tests.sync_quoted_tables`` writes it in).
     """
 
     page: str
@@ -877,7 +878,7 @@ QUOTED_SEEDS = (
     QuotedSeeds(
         "docs/reproduction.md",
         "## Where it stands",
-        "has run SAC on them at seeds {}, online DDPG and SAC at seeds {}, and SAC on",
+        "has run SAC on them at {}, online DDPG and SAC at {}, and SAC on",
         (
             SeedList("paper", "returns.md", ("PPS",)),
             SeedList("paper", "returns.md", ("DDPG", "SAC")),
@@ -886,7 +887,7 @@ QUOTED_SEEDS = (
     QuotedSeeds(
         "docs/reproduction.md",
         "## Where it stands",
-        "**Not run yet:** online DDPG and SAC at seeds {}, SAC on the PPS data at seeds {},",
+        "**Not run yet:** online DDPG and SAC at {}, SAC on the PPS data at {},",
         (
             SeedList("paper", "returns.md", ("DDPG", "SAC"), missing=True),
             SeedList("paper", "returns.md", ("PPS",), missing=True),
@@ -926,8 +927,23 @@ def seeds_text(by_env: dict[str, list[int]]) -> str:
     return main + (f" ({'; '.join(others)})" if others else "")
 
 
+def with_seed_noun(text: str) -> str:
+    """:func:`seeds_text` with its first list named, ``seed`` for one seed, else ``seeds``.
+
+    ``9 (8-9 on the arm)`` gives ``seed 9 (8-9 on the arm)``, ``0-5 (0-3 on the arm)``
+    gives ``seeds 0-5 (0-3 on the arm)``; ``none`` stays as it is.
+    """
+    first = text.split(" (", 1)[0]
+    if first == "none":
+        return text
+    return f"{'seed' if first.isdigit() else 'seeds'} {text}"
+
+
 def seed_list_text(wanted: SeedList) -> str:
-    """:func:`seeds_text` of what ``wanted`` names, from its committed by-seed table."""
+    """:func:`seeds_text` of what ``wanted`` names, with its noun (:func:`with_seed_noun`).
+
+    The seeds come from ``wanted``'s committed by-seed table.
+    """
     source = ROOT / "baselines" / "results" / wanted.results / wanted.table
     table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[1]
     coverage = ROOT / "baselines" / "results" / wanted.results / "coverage.md"
@@ -947,7 +963,7 @@ def seed_list_text(wanted: SeedList) -> str:
             "a sentence cannot give one list for them"
         )
         by_env[env] = sorted(set(every) - sets[0]) if wanted.missing else sorted(sets[0])
-    return seeds_text(by_env)
+    return with_seed_noun(seeds_text(by_env))
 
 
 def seeds_pattern(template: str) -> re.Pattern[str]:
@@ -981,6 +997,9 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
         "1 (none on the arm; 5-6 on the car)"
     )
     assert seeds_text(dict.fromkeys(four, [0, 1, 2])) == "0-2"
+    assert with_seed_noun("9 (8-9 on the arm)") == "seed 9 (8-9 on the arm)"
+    assert with_seed_noun("0-5 (3 on the arm)") == "seeds 0-5 (3 on the arm)"
+    assert with_seed_noun("1 and 4") == "seeds 1 and 4" and with_seed_noun("none") == "none"
     assert seeds_pattern("at seeds {}, and").search("at seeds 0-3 (0-5\non X), and").groups() == (
         "0-3 (0-5\non X)",
     )
