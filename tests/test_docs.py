@@ -679,7 +679,7 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "SAC on SAC's data on two of three (median {}, the row's best",
+        "SAC on SAC's data on three of four (median {}, the row's best",
         "paper",
         "returns.md",
         ((_DI, "SAC(D_SAC)"),),
