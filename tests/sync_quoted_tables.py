@@ -3,10 +3,10 @@
 ``tests/test_docs.py`` checks that every table listed in its ``QUOTED_TABLES`` equals,
 cell for cell, the committed ``baselines/results/<dir>/coverage.md`` or ``returns.md``
 it quotes, and that a table's bold cells are each row's best medians, and that each
-phrase of ``QUOTED_MEDIANS`` gives the medians it names, and each of ``QUOTED_SEEDS`` the
-seeds that have run. After a grid run changes those files, this rewrites the quoted
-tables and those phrases' numbers and seed lists from them so that nobody copies them
-by hand::
+phrase of ``QUOTED_MEDIANS`` gives the medians it names, each of ``QUOTED_SEEDS`` the
+seeds that have run, and each of ``QUOTED_COUNTS`` how many seeds end past a threshold.
+After a grid run changes those files, this rewrites the quoted tables and those phrases'
+numbers, seed lists and counts from them so that nobody copies them by hand::
 
     .venv/bin/python -m tests.sync_quoted_tables          # rewrite the pages
     .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale
@@ -30,6 +30,7 @@ from pathlib import Path
 
 from tests.test_docs import (
     _NUMBER_TEXT,
+    QUOTED_COUNTS,
     QUOTED_MEDIANS,
     QUOTED_SEEDS,
     QUOTED_TABLES,
@@ -39,6 +40,8 @@ from tests.test_docs import (
     _key_columns,
     best_medians,
     bolds,
+    count_texts,
+    counts_pattern,
     markdown_tables,
     median_texts,
     phrase_pattern,
@@ -121,6 +124,9 @@ def synced(page: Path, text: str | None = None) -> str:
         if ROOT / seeds.page == page:
             lists = [seed_list_text(wanted) for wanted in seeds.lists]
             text = _with_seeds(text, seeds.heading, seeds.template, lists)
+    for counts in QUOTED_COUNTS:
+        if ROOT / counts.page == page:
+            text = _with_counts(text, counts.heading, counts.template, count_texts(counts))
     return text
 
 
@@ -142,6 +148,14 @@ def _with_seeds(text: str, heading: str, template: str, lists: list[str]) -> str
     that ran over a line break is written on the first of its lines.
     """
     return _with_groups(text, heading, seeds_pattern(template), lists)
+
+
+def _with_counts(text: str, heading: str, template: str, counts: list[str]) -> str:
+    """``text`` with the first ``template`` phrase under ``heading`` giving ``counts``.
+
+    As :func:`_with_seeds`, for the seed counts of a ``QUOTED_COUNTS`` phrase.
+    """
+    return _with_groups(text, heading, counts_pattern(template), counts)
 
 
 def _with_groups(text: str, heading: str, pattern: re.Pattern[str], values: list[str]) -> str:
@@ -172,14 +186,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if stale")
     args = parser.parse_args(argv)
     stale = []
-    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS)}):
+    quoted = (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS, *QUOTED_COUNTS)
+    for page in sorted({ROOT / q.page for q in quoted}):
         text = synced(page)
         if text != page.read_text(encoding="utf-8"):
             stale.append(page.relative_to(ROOT).as_posix())
             if not args.check:
                 page.write_text(text, encoding="utf-8")
     verb = "stale" if args.check else "rewritten"
-    current = "all quoted tables, medians and seed lists are current"
+    current = "all quoted tables, medians, seed lists and counts are current"
     print(f"{verb}: {', '.join(stale)}" if stale else current)
     return 1 if stale and args.check else 0
 

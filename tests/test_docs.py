@@ -679,7 +679,7 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "SAC on SAC's data on three of four (median {}, the row's best",
+        "(median {}, the row's best by",
         "paper",
         "returns.md",
         ((_DI, "SAC(D_SAC)"),),
@@ -971,16 +971,27 @@ def seeds_pattern(template: str) -> re.Pattern[str]:
     return phrase_pattern(template, r"[\s\S]+?")
 
 
-@pytest.mark.parametrize(
-    "quoted", QUOTED_SEEDS, ids=lambda q: f"{q.page}:{q.template.split('{}')[0].strip()}"
-)
+def _phrase_groups(page: str, heading: str, pattern: re.Pattern[str], what: str) -> list[str]:
+    """The groups of ``pattern``'s first match under ``heading``, each as one line of words.
+
+    ``what`` names the phrase in the failure message when there is no match.
+    """
+    text = "\n".join(section_lines(ROOT / page, heading))
+    found = pattern.search(text)
+    assert found, f"{page}: no {what!r} under {heading!r}"
+    return [" ".join(g.split()) for g in found.groups()]
+
+
+def _id(quoted: QuotedSeeds | QuotedCounts | QuotedMedians) -> str:
+    return f"{quoted.page}:{quoted.template.split('{}')[0].strip()}"
+
+
+@pytest.mark.parametrize("quoted", QUOTED_SEEDS, ids=_id)
 def test_prose_gives_the_seeds_that_have_run(quoted: QuotedSeeds) -> None:
     """A seed list a sentence gives is what the committed by-seed tables hold."""
-    text = "\n".join(section_lines(ROOT / quoted.page, quoted.heading))
-    found = seeds_pattern(quoted.template).search(text)
-    assert found, f"{quoted.page}: no {quoted.template!r} under {quoted.heading!r}"
+    pattern = seeds_pattern(quoted.template)
+    got = _phrase_groups(quoted.page, quoted.heading, pattern, quoted.template)
     want = [seed_list_text(s) for s in quoted.lists]
-    got = [" ".join(g.split()) for g in found.groups()]
     assert got == want, (
         f"{quoted.page}: {quoted.template!r} gives {got}, the results tables {want} "
         "(python -m tests.sync_quoted_tables writes them in)"
@@ -1002,6 +1013,170 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
     assert with_seed_noun("1 and 4") == "seeds 1 and 4" and with_seed_noun("none") == "none"
     assert seeds_pattern("at seeds {}, and").search("at seeds 0-3 (0-5\non X), and").groups() == (
         "0-3 (0-5\non X)",
+    )
+
+
+COUNT_WORDS = ("none", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
+"""How prose writes a count of seeds, from zero up (the presets run at most ten seeds)."""
+
+_DI_FAR_GOAL, _ACRO_GOAL = 200.0, 0.5
+"""Final returns above these end past the double integrator's near goal (only the far one
+gives more than 200 in an episode, docs/environments.md) and at the Acrobot's goal."""
+
+
+@dataclass(frozen=True)
+class SeedCount:
+    """The seeds of one method on one env whose last evaluation return is above ``above``.
+
+    ``env`` and ``method`` name a row of the by-seed table of a preset's ``returns.md``;
+    the count is out of the seeds that row has a value for (not ``-``).
+    """
+
+    env: str
+    method: str
+    above: float
+
+
+@dataclass(frozen=True)
+class QuotedCounts:
+    """Seed counts a page's prose gives for the runs that end past a threshold: one phrase.
+
+    ``template`` has a ``{}`` per entry of ``counts``, each filled with :func:`count_text`
+    of that count in ``results/<results>/returns.md``'s by-seed table (``three of four``,
+    ``all six``, ``none of four``), and must appear in the section under ``heading``
+    (spaces and line breaks counting as any whitespace), so that a grid run that adds a
+    seed, or moves one past the threshold, fails until the prose says so (``python -m
+    tests.sync_quoted_tables`` writes it in).
+    """
+
+    page: str
+    heading: str
+    template: str
+    results: str
+    counts: tuple[SeedCount, ...]
+
+
+_Q2 = "### Q2: SAC on the"
+
+QUOTED_COUNTS = (
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "online DDPG does on {}, online SAC on {} (at seed 7 only in its last evaluation),"
+        " SAC on SAC's data on {} (median",
+        "paper",
+        (
+            SeedCount(_DI, "DDPG", _DI_FAR_GOAL),
+            SeedCount(_DI, "SAC", _DI_FAR_GOAL),
+            SeedCount(_DI, "SAC(D_SAC)", _DI_FAR_GOAL),
+        ),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "and SAC on DDPG's on {}. On",
+        "paper",
+        (SeedCount(_DI, "SAC(D_DDPG)", _DI_FAR_GOAL),),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "holds it at the end on {}; online DDPG holds it on {}, SAC on DDPG's data on {}",
+        "paper",
+        (
+            SeedCount(_ACRO, "PPS", _ACRO_GOAL),
+            SeedCount(_ACRO, "DDPG", _ACRO_GOAL),
+            SeedCount(_ACRO, "SAC(D_DDPG)", _ACRO_GOAL),
+        ),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
+        "PPS gets past it on {} seeds, online SAC on {}, online DDPG on {}.**",
+        "paper",
+        (
+            SeedCount(_DI, "PPS", _DI_FAR_GOAL),
+            SeedCount(_DI, "SAC", _DI_FAR_GOAL),
+            SeedCount(_DI, "DDPG", _DI_FAR_GOAL),
+        ),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
+        "**Acrobot: PPS reaches the goal on every seed, and holds it on {}.**",
+        "paper",
+        (SeedCount(_ACRO, "PPS", _ACRO_GOAL),),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
+        "DDPG holds the goal at the end on {} (PPS on {})",
+        "paper",
+        (SeedCount(_ACRO, "DDPG", _ACRO_GOAL), SeedCount(_ACRO, "PPS", _ACRO_GOAL)),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
+        "online DDPG holds the goal on {},",
+        "paper",
+        (SeedCount(_ACRO, "DDPG", _ACRO_GOAL),),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
+        "where SAC on PPS data holds it on {} (and",
+        "paper",
+        (SeedCount(_ACRO, "PPS", _ACRO_GOAL),),
+    ),
+)
+
+
+def count_text(count: int, total: int) -> str:
+    """``(3, 4)`` as ``three of four``; ``all six`` for every one of six, ``none of four``."""
+    assert 0 <= count <= total < len(COUNT_WORDS), (count, total)
+    if count == total:
+        return f"all {COUNT_WORDS[total]}"
+    return f"{COUNT_WORDS[count]} of {COUNT_WORDS[total]}"
+
+
+def seed_count(results: str, wanted: SeedCount) -> tuple[int, int]:
+    """How many of ``wanted``'s seeds end above its threshold, and how many have run."""
+    source = ROOT / "baselines" / "results" / results / "returns.md"
+    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[1]
+    row = next((r for r in table[1:] if r[:2] == [wanted.env, wanted.method]), None)
+    assert row, f"{rel(source)}: no by-seed row {wanted.env} / {wanted.method}"
+    finals = [float(cell) for cell in row[2:] if cell != "-"]
+    return sum(value > wanted.above for value in finals), len(finals)
+
+
+def count_texts(quoted: QuotedCounts) -> list[str]:
+    """The counts ``quoted`` names, as prose (:func:`count_text`)."""
+    return [count_text(*seed_count(quoted.results, wanted)) for wanted in quoted.counts]
+
+
+def counts_pattern(template: str) -> re.Pattern[str]:
+    """:func:`phrase_pattern` with a group per ``{}`` that matches a :func:`count_text`."""
+    return phrase_pattern(template, r"(?:all|\w+\s+of)\s+\w+")
+
+
+@pytest.mark.parametrize("quoted", QUOTED_COUNTS, ids=_id)
+def test_prose_counts_the_seeds_that_end_past_each_threshold(quoted: QuotedCounts) -> None:
+    """A count of seeds a sentence gives is what the committed by-seed returns hold."""
+    pattern = counts_pattern(quoted.template)
+    got = _phrase_groups(quoted.page, quoted.heading, pattern, quoted.template)
+    want = count_texts(quoted)
+    assert got == want, (
+        f"{quoted.page}: {quoted.template!r} counts {got}, "
+        f"results/{quoted.results}/returns.md {want} "
+        "(python -m tests.sync_quoted_tables writes them in)"
+    )
+
+
+def test_count_text_and_seed_count_read_as_the_prose_does() -> None:
+    assert count_text(3, 4) == "three of four" and count_text(0, 4) == "none of four"
+    assert count_text(6, 6) == "all six" and count_text(1, 9) == "one of nine"
+    assert counts_pattern("on {} (median").search("on three\nof four (median").groups() == (
+        "three\nof four",
     )
 
 

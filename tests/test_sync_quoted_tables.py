@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
-from tests.sync_quoted_tables import _with_medians, _with_seeds, main, synced, table_spans
+from tests.sync_quoted_tables import (
+    _with_counts,
+    _with_medians,
+    _with_seeds,
+    main,
+    synced,
+    table_spans,
+)
 from tests.test_docs import (
+    QUOTED_COUNTS,
     QUOTED_MEDIANS,
     QUOTED_SEEDS,
     QUOTED_TABLES,
     ROOT,
+    count_texts,
+    counts_pattern,
     median_texts,
     phrase_pattern,
     seed_list_text,
@@ -18,7 +28,8 @@ PAGE = ROOT / "docs" / "reproduction.md"
 
 
 def test_it_leaves_the_committed_pages_as_they_are() -> None:
-    for page in sorted({ROOT / q.page for q in (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS)}):
+    quoted = (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS, *QUOTED_COUNTS)
+    for page in sorted({ROOT / q.page for q in quoted}):
         assert synced(page) == page.read_text(encoding="utf-8"), page
     assert main(["--check"]) == 0
 
@@ -108,3 +119,16 @@ def test_a_seed_list_over_a_line_break_is_written_on_its_first_line() -> None:
     assert _with_seeds(text, "## A", template, ["0-3"]) == want
     fenced = "## A\nat seeds 1\n```\nx\n```\n2, and\n"  # across a code block: left alone
     assert _with_seeds(fenced, "## A", template, ["0-3"]) == fenced
+
+
+def test_it_writes_the_seed_counts_into_their_phrase() -> None:
+    text = PAGE.read_text(encoding="utf-8")
+    quoted = next(q for q in QUOTED_COUNTS if "holds it at the end on" in q.template)
+    found = counts_pattern(quoted.template).search(text)
+    assert found and [" ".join(g.split()) for g in found.groups()] == count_texts(quoted)
+    stale = text[: found.start(3)] + "two of\nfive" + text[found.end(3) :]  # before a run
+    assert stale != text and synced(PAGE, stale) == text
+    template = "holds it on {}; and"
+    short = "## A\nit holds it on three of\nsix; and more\n## B\nholds it on one of two; and\n"
+    want = "## A\nit holds it on all seven; and more\n## B\nholds it on one of two; and\n"
+    assert _with_counts(short, "## A", template, ["all seven"]) == want
