@@ -1117,6 +1117,13 @@ QUOTED_COUNTS = (
     QuotedCounts(
         "docs/reproduction.md",
         _Q2,
+        "(PPS ends at the goal on {}, SAC(D_DDPG) on {}; PPS has no seed",
+        "paper",
+        (SeedCount(_ACRO, "PPS", _ACRO_GOAL), SeedCount(_ACRO, "SAC(D_DDPG)", _ACRO_GOAL)),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        _Q2,
         "online DDPG holds the goal on {},",
         "paper",
         (SeedCount(_ACRO, "DDPG", _ACRO_GOAL),),
