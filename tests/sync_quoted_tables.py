@@ -45,6 +45,7 @@ from tests.test_docs import (
     markdown_tables,
     median_texts,
     phrase_pattern,
+    results_tables,
     section,
     seed_list_text,
     seeds_pattern,
@@ -77,9 +78,7 @@ def _bold_best(header: list[str], row: list[str]) -> list[str]:
 
 def rendered(quoted: Quoted, page_table: list[list[str]], page_header_line: str) -> list[str]:
     """The lines of the page's table rebuilt from the committed one it quotes."""
-    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
-    committed = markdown_tables(source.read_text(encoding="utf-8").splitlines())
-    committed = committed[quoted.source_index]
+    committed = results_tables(quoted.results, quoted.table)[1][quoted.source_index]
     renames = dict(quoted.renames)
     titles = [renames.get(t, t) for t in page_table[0]]
     n_key = _key_columns(committed[0])

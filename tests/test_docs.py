@@ -783,10 +783,16 @@ QUOTED_MEDIANS = (
 )
 
 
+def results_tables(results: str, table: str) -> tuple[Path, list[list[list[str]]]]:
+    """The committed ``baselines/results/<results>/<table>`` and its Markdown tables."""
+    source = ROOT / "baselines" / "results" / results / table
+    return source, markdown_tables(source.read_text(encoding="utf-8").splitlines())
+
+
 def median_texts(quoted: QuotedMedians) -> list[str]:
     """The medians ``quoted`` names, as its committed table prints them."""
-    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
-    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[0]
+    source, tables = results_tables(quoted.results, quoted.table)
+    table = tables[0]
     rows = {row[0]: dict(zip(table[0], row, strict=True)) for row in table[1:]}
     texts = []
     for row, column in quoted.cells:
@@ -806,9 +812,12 @@ def phrase_pattern(template: str, group: str = _NUMBER_TEXT) -> re.Pattern[str]:
     return re.compile(re.sub(r"(\\ )+", r"\\s+", body))
 
 
-@pytest.mark.parametrize(
-    "quoted", QUOTED_MEDIANS, ids=lambda q: f"{q.page}:{q.template.split('{}')[0].strip()}"
-)
+def _id(quoted: QuotedMedians | QuotedSeeds | QuotedCounts) -> str:
+    """A quoted phrase's test id: its page and the words before its first ``{}``."""
+    return f"{quoted.page}:{quoted.template.split('{}')[0].strip()}"
+
+
+@pytest.mark.parametrize("quoted", QUOTED_MEDIANS, ids=_id)
 def test_prose_quotes_the_committed_medians(quoted: QuotedMedians) -> None:
     """A median a sentence copies is the one its results table now holds."""
     text = "\n".join(section_lines(ROOT / quoted.page, quoted.heading))
@@ -944,12 +953,9 @@ def seed_list_text(wanted: SeedList) -> str:
 
     The seeds come from ``wanted``'s committed by-seed table.
     """
-    source = ROOT / "baselines" / "results" / wanted.results / wanted.table
-    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[1]
-    coverage = ROOT / "baselines" / "results" / wanted.results / "coverage.md"
-    every = [
-        int(t) for t in markdown_tables(coverage.read_text(encoding="utf-8").splitlines())[1][0][2:]
-    ]
+    source, tables = results_tables(wanted.results, wanted.table)
+    table = tables[1]
+    every = [int(t) for t in results_tables(wanted.results, "coverage.md")[1][1][0][2:]]
     seeds = [int(t) for t in table[0][2:]]
     ran: dict[str, dict[str, set[int]]] = {}
     for row in table[1:]:
@@ -980,10 +986,6 @@ def _phrase_groups(page: str, heading: str, pattern: re.Pattern[str], what: str)
     found = pattern.search(text)
     assert found, f"{page}: no {what!r} under {heading!r}"
     return [" ".join(g.split()) for g in found.groups()]
-
-
-def _id(quoted: QuotedSeeds | QuotedCounts | QuotedMedians) -> str:
-    return f"{quoted.page}:{quoted.template.split('{}')[0].strip()}"
 
 
 @pytest.mark.parametrize("quoted", QUOTED_SEEDS, ids=_id)
@@ -1148,8 +1150,8 @@ def count_text(count: int, total: int) -> str:
 
 def seed_count(results: str, wanted: SeedCount) -> tuple[int, int]:
     """How many of ``wanted``'s seeds end above its threshold, and how many have run."""
-    source = ROOT / "baselines" / "results" / results / "returns.md"
-    table = markdown_tables(source.read_text(encoding="utf-8").splitlines())[1]
+    source, tables = results_tables(results, "returns.md")
+    table = tables[1]
     row = next((r for r in table[1:] if r[:2] == [wanted.env, wanted.method]), None)
     assert row, f"{rel(source)}: no by-seed row {wanted.env} / {wanted.method}"
     finals = [float(cell) for cell in row[2:] if cell != "-"]
@@ -1356,8 +1358,7 @@ def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
         f"{quoted.page}: no table {quoted.index} under {quoted.heading!r}"
     )
     page = tables[quoted.index]
-    source = ROOT / "baselines" / "results" / quoted.results / quoted.table
-    results = markdown_tables(source.read_text(encoding="utf-8").splitlines())
+    source, results = results_tables(quoted.results, quoted.table)
     assert len(results) > quoted.source_index, f"{rel(source)}: no table {quoted.source_index}"
     committed = results[quoted.source_index]
     assert page[0][0].lower() in _ROW_KEY and committed[0][0].lower() in _ROW_KEY
