@@ -33,17 +33,20 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import re
 import shlex
 import shutil
+import statistics
 import subprocess
 import sys
 import textwrap
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from decimal import Decimal
 from functools import cache
 from pathlib import Path
 
@@ -623,13 +626,15 @@ _NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
 
 @dataclass(frozen=True)
 class QuotedMedians:
-    """Medians a page's prose copies from a committed results table: one phrase of it.
+    """Numbers a page's prose copies from a committed results table: one phrase of it.
 
     ``template`` is the phrase with ``{}`` for each number; each ``{}`` is, in order, the
-    median (the leading number) of one ``(row, column)`` cell of
-    ``results/<results>/<table>``'s summary table. The phrase must appear in the section
+    number one entry of ``cells`` names in ``results/<results>/<table>``: for a
+    ``(row, column)`` pair, the median (the leading number) of that cell of the summary
+    table; for a :class:`Gap`, the difference of two such medians; for a :class:`Final`,
+    one seed's value in the "By seed" table. The phrase must appear in the section
     under ``heading``, line breaks and spaces in it counting as any whitespace, so that
-    a grid run that moves a median fails until the prose says the new one (which
+    a grid run that moves a number fails until the prose says the new one (which
     ``python -m tests.sync_quoted_tables`` writes in).
     """
 
@@ -638,7 +643,29 @@ class QuotedMedians:
     template: str
     results: str
     table: str
-    cells: tuple[tuple[str, str], ...]
+    cells: tuple[tuple[str, str] | Gap | Final, ...]
+
+
+@dataclass(frozen=True)
+class Gap:
+    """How far one summary median is above another: ``high``'s minus ``low``'s.
+
+    Each is a ``(row, column)`` cell; the difference is printed to the tables' precision
+    (computed in decimal, so ``307.8 - 304.6`` is ``3.2``), negative if ``high`` is the
+    lower one: a sentence that says "3.2 above" then shows a minus sign until reworded.
+    """
+
+    high: tuple[str, str]
+    low: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class Final:
+    """One seed's value in the "By seed" table: row ``(env, method)``, column ``seed``."""
+
+    env: str
+    method: str
+    seed: int
 
 
 _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
@@ -679,10 +706,18 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "(median {}, the row's best by",
+        "(median {}, the row's best, {} above PPS's)",
         "paper",
         "returns.md",
-        ((_DI, "SAC(D_SAC)"),),
+        ((_DI, "SAC(D_SAC)"), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "online SAC's seed 4 stops at {}, below every PPS seed",
+        "paper",
+        "returns.md",
+        (Final(_ARM, "SAC", 4),),
     ),
     QuotedMedians(
         "docs/reproduction.md",
@@ -766,6 +801,124 @@ QUOTED_MEDIANS = (
     ),
     QuotedMedians(
         "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "It ends at {}, {}, {}, {}, {} and {}. The paper saw the same dip",
+        "paper",
+        "returns.md",
+        tuple(Final(_DI, "PPS", seed) for seed in range(6)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "at {}, level with SAC on the PPS data; SAC trained on the seed-1 DDPG dataset, the"
+        " saturated one, never gets above 22 and ends at {}.",
+        "paper",
+        "returns.md",
+        (Final(_DI, "SAC(D_SAC)", 1), Final(_DI, "SAC(D_DDPG)", 1)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "ends at {}, SAC(D_SAC) between 154 and 172 from 5,000 updates on and ends at {};",
+        "paper",
+        "returns.md",
+        (Final(_DI, "SAC(D_DDPG)", 3), Final(_DI, "SAC(D_SAC)", 3)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "on (37 of 41) and ends at {}, above every PPS seed but seed 0; SAC on the saturated"
+        " DDPG dataset (32 rewards above 1) never gets above 35 and ends at {}.",
+        "paper",
+        "returns.md",
+        (Final(_DI, "SAC(D_SAC)", 4), Final(_DI, "SAC(D_DDPG)", 4)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "25,000 updates on and ends at {}; SAC(D_SAC) is above 200",
+        "paper",
+        "returns.md",
+        (Final(_DI, "SAC(D_DDPG)", 8),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "115,000, and ends at {}, above every PPS seed but seed 0. So SAC(D_SAC), at {} by"
+        " the median of its four seeds, is the double integrator's best median, {} above"
+        " PPS's",
+        "paper",
+        "returns.md",
+        (
+            Final(_DI, "SAC(D_SAC)", 8),
+            (_DI, "SAC(D_SAC)"),
+            Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "(in 32 of 41 on each) and ends at {} and {}, above every online SAC seed but seed 7's {}",
+        "paper",
+        "returns.md",
+        (Final(_ARM, "SAC(D_SAC)", 1), Final(_ARM, "SAC(D_SAC)", 2), Final(_ARM, "SAC", 7)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "on the double integrator at seed 1 ({} and {}; SAC(D_SAC)'s seeds 4 and 8, {} and"
+        " {}, are within",
+        "paper",
+        "returns.md",
+        (
+            Final(_DI, "PPS", 1),
+            Final(_DI, "SAC(D_SAC)", 1),
+            Final(_DI, "SAC(D_SAC)", 4),
+            Final(_DI, "SAC(D_SAC)", 8),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "ahead of it at seed 3 ({} against {}), though {} below it by the median",
+        "paper",
+        "returns.md",
+        (Final(_DI, "PPS", 3), Final(_DI, "SAC(D_SAC)", 3), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "80,000; final {}, {}, {}, {}, {} and {})",
+        "paper",
+        "returns.md",
+        tuple(Final(_CAR, "PPS", seed) for seed in range(6)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
+        " {}, {}, {} and {} (seeds 0-7), SAC(D_SAC) at {}, {}, {}, {}, {} and {} (seeds 1-5"
+        " and 7), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the goal,"
+        " at {}.",
+        "paper",
+        "returns.md",
+        (
+            *(Final(_ARM, "PPS", seed) for seed in range(4)),
+            *(Final(_ARM, "SAC", seed) for seed in range(8)),
+            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7)),
+            Final(_ARM, "SAC(D_DDPG)", 7),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "(SAC on SAC's data has the best median, {} above it)",
+        "paper",
+        "returns.md",
+        (Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
         "### Why our DDPG",
         "(Table 1's medians, over every seed run: {} against {} % and {} against {} %)",
         "paper",
@@ -790,15 +943,31 @@ def results_tables(results: str, table: str) -> tuple[Path, list[list[list[str]]
 
 
 def median_texts(quoted: QuotedMedians) -> list[str]:
-    """The medians ``quoted`` names, as its committed table prints them."""
+    """The numbers ``quoted`` names, as its committed table prints them."""
     source, tables = results_tables(quoted.results, quoted.table)
-    table = tables[0]
-    rows = {row[0]: dict(zip(table[0], row, strict=True)) for row in table[1:]}
-    texts = []
-    for row, column in quoted.cells:
+    summary, by_seed = tables[0], tables[1]
+    rows = {row[0]: dict(zip(summary[0], row, strict=True)) for row in summary[1:]}
+    seeds = {tuple(row[:2]): dict(zip(by_seed[0], row, strict=True)) for row in by_seed[1:]}
+
+    def median(row: str, column: str) -> str:
         m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))
         assert m, f"{rel(source)}: {row} / {column} holds no number"
-        texts.append(m.group(0))
+        return m.group(0)
+
+    texts = []
+    for cell in quoted.cells:
+        if isinstance(cell, Gap):
+            high, low = median(*cell.high), median(*cell.low)
+            places = max(len(t.partition(".")[2]) for t in (high, low))
+            texts.append(f"{Decimal(high) - Decimal(low):.{places}f}")
+        elif isinstance(cell, Final):
+            value = seeds[(cell.env, cell.method)][str(cell.seed)]
+            assert re.fullmatch(_NUMBER_TEXT, value), (
+                f"{rel(source)}: {cell.env} / {cell.method} has no seed {cell.seed}"
+            )
+            texts.append(value)
+        else:
+            texts.append(median(*cell))
     return texts
 
 
@@ -840,6 +1009,32 @@ def test_phrase_pattern_spans_line_breaks_and_captures_each_number() -> None:
     )
     assert not phrase_pattern("medians {}, {} and {} %").search("medians 94.3, x and 1 %")
     assert not phrase_pattern("medians {} and {} %").search(text)
+
+
+def test_gap_and_final_agree_with_the_committed_curves() -> None:
+    """A :class:`Gap` and a :class:`Final` give what ``returns.csv`` itself says."""
+    with (ROOT / "baselines" / "results" / "paper" / "returns.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["env"] == "DoubleIntegrator"]
+    finals: dict[str, dict[int, float]] = {}
+    for r in sorted(rows, key=lambda r: int(r["step"])):  # the last evaluation wins
+        finals.setdefault(r["method"], {})[int(r["seed"])] = float(r["mean_return"])
+    quoted = QuotedMedians(
+        "",
+        "",
+        "",
+        "paper",
+        "returns.md",
+        (Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")), Final(_DI, "PPS", 2)),
+    )
+    gap, final = median_texts(quoted)
+    median = {m: statistics.median(by_seed.values()) for m, by_seed in finals.items()}
+    assert float(gap) == pytest.approx(median["SAC(D_SAC)"] - median["PPS"], abs=0.1)
+    assert re.fullmatch(r"-?\d+\.\d", gap), gap  # the tables' one decimal, no float noise
+    assert float(final) == pytest.approx(finals["PPS"][2], abs=0.05)
+    flipped = QuotedMedians(
+        "", "", "", "paper", "returns.md", (Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)")),)
+    )
+    assert median_texts(flipped) == [gap[1:] if gap.startswith("-") else f"-{gap}"]
 
 
 @dataclass(frozen=True)
