@@ -1213,7 +1213,9 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
     )
 
 
-COUNT_WORDS = ("none", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
+COUNT_WORDS = (
+    *("none", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"),
+)
 """How prose writes a count of seeds, from zero up (the presets run at most ten seeds)."""
 
 _DI_FAR_GOAL, _ACRO_GOAL = 200.0, 0.5
@@ -1223,24 +1225,28 @@ gives more than 200 in an episode, docs/environments.md) and at the Acrobot's go
 
 @dataclass(frozen=True)
 class SeedCount:
-    """The seeds of one method on one env whose last evaluation return is above ``above``.
+    """The seeds of one method on one env whose value is above ``above``.
 
-    ``env`` and ``method`` name a row of the by-seed table of a preset's ``returns.md``;
-    the count is out of the seeds that row has a value for (not ``-``).
+    ``env`` and ``method`` name a row of the by-seed table of a preset's ``table``: its
+    ``returns.md`` (each seed's last evaluation return) or its ``coverage.md`` (each
+    dataset's coverage). ``above`` is a number, or another method of the same table,
+    whose highest seed is then the threshold ("DDPG covers more than every PPS seed on
+    four of nine"). The count is out of the seeds the row has a value for (not ``-``).
     """
 
     env: str
     method: str
-    above: float
+    above: float | str
+    table: str = "returns.md"
 
 
 @dataclass(frozen=True)
 class QuotedCounts:
-    """Seed counts a page's prose gives for the runs that end past a threshold: one phrase.
+    """Seed counts a page's prose gives for the runs past a threshold: one phrase of it.
 
     ``template`` has a ``{}`` per entry of ``counts``, each filled with :func:`count_text`
-    of that count in ``results/<results>/returns.md``'s by-seed table (``three of four``,
-    ``all six``, ``none of four``), and must appear in the section under ``heading``
+    of that count in the by-seed table of ``results/<results>/`` it names (``three of
+    four``, ``all six``, ``none of four``), and must appear in the section under ``heading``
     (spaces and line breaks counting as any whitespace), so that a grid run that adds a
     seed, or moves one past the threshold, fails until the prose says so (``python -m
     tests.sync_quoted_tables`` writes it in).
@@ -1254,6 +1260,9 @@ class QuotedCounts:
 
 
 _Q2 = "### Q2: SAC on the"
+
+_ACRO_DDPG_ABOVE_PPS = SeedCount(_ACRO, "DDPG", "PPS", "coverage.md")
+"""The Acrobot's DDPG datasets that cover more than every PPS dataset."""
 
 QUOTED_COUNTS = (
     QuotedCounts(
@@ -1332,6 +1341,34 @@ QUOTED_COUNTS = (
         "paper",
         (SeedCount(_ACRO, "PPS", _ACRO_GOAL),),
     ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "on the Acrobot DDPG covers more on {} seeds.**",
+        "paper",
+        (_ACRO_DDPG_ABOVE_PPS,),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "DDPG covers more than every PPS seed on {} (",
+        "paper",
+        (_ACRO_DDPG_ABOVE_PPS,),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Paper preset",
+        "against 0.1; above every PPS seed on {}, at",
+        "paper",
+        (_ACRO_DDPG_ABOVE_PPS,),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Paper preset",
+        "On the Acrobot, DDPG covers more on {} seeds (",
+        "paper",
+        (_ACRO_DDPG_ABOVE_PPS,),
+    ),
 )
 
 
@@ -1344,13 +1381,19 @@ def count_text(count: int, total: int) -> str:
 
 
 def seed_count(results: str, wanted: SeedCount) -> tuple[int, int]:
-    """How many of ``wanted``'s seeds end above its threshold, and how many have run."""
-    source, tables = results_tables(results, "returns.md")
+    """How many of ``wanted``'s seeds are above its threshold, and how many have run."""
+    source, tables = results_tables(results, wanted.table)
     table = tables[1]
-    row = next((r for r in table[1:] if r[:2] == [wanted.env, wanted.method]), None)
-    assert row, f"{rel(source)}: no by-seed row {wanted.env} / {wanted.method}"
-    finals = [float(cell) for cell in row[2:] if cell != "-"]
-    return sum(value > wanted.above for value in finals), len(finals)
+
+    def values(method: str) -> list[float]:
+        row = next((r for r in table[1:] if r[:2] == [wanted.env, method]), None)
+        assert row, f"{rel(source)}: no by-seed row {wanted.env} / {method}"
+        return [float(cell) for cell in row[2:] if cell != "-"]
+
+    above = wanted.above
+    threshold = max(values(above)) if isinstance(above, str) else above
+    mine = values(wanted.method)
+    return sum(value > threshold for value in mine), len(mine)
 
 
 def count_texts(quoted: QuotedCounts) -> list[str]:
@@ -1364,14 +1407,14 @@ def counts_pattern(template: str) -> re.Pattern[str]:
 
 
 @pytest.mark.parametrize("quoted", QUOTED_COUNTS, ids=_id)
-def test_prose_counts_the_seeds_that_end_past_each_threshold(quoted: QuotedCounts) -> None:
-    """A count of seeds a sentence gives is what the committed by-seed returns hold."""
+def test_prose_counts_the_seeds_past_each_threshold(quoted: QuotedCounts) -> None:
+    """A count of seeds a sentence gives is what the committed by-seed tables hold."""
     pattern = counts_pattern(quoted.template)
     got = _phrase_groups(quoted.page, quoted.heading, pattern, quoted.template)
     want = count_texts(quoted)
     assert got == want, (
         f"{quoted.page}: {quoted.template!r} counts {got}, "
-        f"results/{quoted.results}/returns.md {want} "
+        f"results/{quoted.results}/{'+'.join(sorted({c.table for c in quoted.counts}))} {want} "
         "(python -m tests.sync_quoted_tables writes them in)"
     )
 
@@ -1382,6 +1425,14 @@ def test_count_text_and_seed_count_read_as_the_prose_does() -> None:
     assert counts_pattern("on {} (median").search("on three\nof four (median").groups() == (
         "three\nof four",
     )
+    with (ROOT / "baselines" / "results" / "paper" / "coverage.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["env"] == "Acrobot-cont"]
+    cover = {
+        c: [float(r["coverage"]) for r in rows if r["collector"] == c] for c in ("ddpg", "pps")
+    }
+    above = sum(value > max(cover["pps"]) for value in cover["ddpg"])  # from the raw records
+    assert seed_count("paper", _ACRO_DDPG_ABOVE_PPS) == (above, len(cover["ddpg"]))
+    assert seed_count("paper", SeedCount(_ACRO, "PPS", "PPS", "coverage.md"))[0] == 0
 
 
 DESCRIBE_LINES = ("remaining", "at the pace", "on this host")
