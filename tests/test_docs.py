@@ -1097,6 +1097,30 @@ QUOTED_SEEDS = (
             SeedList("paper", "returns.md", ("PPS",), missing=True),
         ),
     ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "The direct methods, at {}, are evaluated after their",
+        (SeedList("paper", "returns.md", ("DDPG", "SAC")),),
+    ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "on the PPS dataset, after 2*10^5 updates, at {}. SAC on the DDPG",
+        (SeedList("paper", "returns.md", ("PPS",)),),
+    ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "(SAC(D_DDPG), SAC(D_SAC)) has run at {}.",
+        (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)")),),
+    ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "**The indirect baselines, at {}, are as good as their data",
+        (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)")),),
+    ),
 )
 
 
