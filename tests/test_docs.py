@@ -572,7 +572,8 @@ class Quoted:
 
     ``index``: which table of the section (0 the first); ``renames``: the page's column
     titles that differ from the table's (``{page title: table title}``); ``source_index``:
-    which table of the results file (0 the summary, 1 its "By seed" table). The page may
+    which table of the results file (0 the summary, 1 its "By seed" table, 2 the by-seed
+    counts of evaluations past the reward threshold of a ``returns.md``). The page may
     leave columns out, never rows.
     """
 
@@ -592,6 +593,7 @@ QUOTED_TABLES = (
     Quoted("docs/reproduction.md", "## Paper preset", 1, "paper", "coverage.md", source_index=1),
     Quoted("docs/reproduction.md", "### Q2: SAC on the", 0, "paper", "returns.md"),
     Quoted("docs/reproduction.md", "### Q2: SAC on the", 1, "paper", "returns.md", source_index=1),
+    Quoted("docs/reproduction.md", "### Q2: SAC on the", 2, "paper", "returns.md", source_index=2),
     Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
     Quoted(
         "docs/environments.md",

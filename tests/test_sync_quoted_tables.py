@@ -68,7 +68,7 @@ def test_it_adds_a_seed_column_the_committed_table_fills() -> None:
     shrunk = [line.rsplit(" | ", 1)[0] + " |" for line in lines[start:end]]
     shrunk[1] = "|" + "---|" * (lines[start].count("|") - 2)
     damaged = "\n".join([*lines[:start], *shrunk, *lines[end:]]) + "\n"
-    assert damaged != text and lines[start] not in damaged.splitlines()
+    assert damaged != text and damaged.splitlines()[start] != lines[start]
     assert synced(PAGE, damaged) == text
 
 

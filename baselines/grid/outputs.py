@@ -11,6 +11,8 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 from baselines.atomic import atomic_write_text, read_json
 from baselines.cli_common import one_line
 from baselines.grid.cells import finished_cells, offline_curve_path
@@ -27,6 +29,7 @@ from baselines.grid.presets import (
     Preset,
 )
 from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
+from pps_explore.envs import resolve_env_id
 
 __all__ = [
     "COVERAGE_FIELDS",
@@ -36,6 +39,7 @@ __all__ = [
     "draw_figures",
     "returns_markdown",
     "returns_rows",
+    "reward_threshold",
     "write_outputs",
 ]
 
@@ -124,7 +128,7 @@ def _by_seed_lines(
     heading: str,
     text: str,
     titles: tuple[str, str],
-    values: Mapping[tuple[str, str], Mapping[int, float]],
+    values: Mapping[tuple[str, str], Mapping[int, float | str]],
     envs: Sequence[str],
     names: Sequence[str],
     label: Callable[[str], str] = str,
@@ -133,7 +137,8 @@ def _by_seed_lines(
 
     Rows env by env in ``envs`` order, then ``names`` order; one column per seed that any
     row has. The values the summary table's medians are taken over, for a reader (and a
-    page quoting them) to see every seed.
+    page quoting them) to see every seed. A number is printed to one decimal, a string
+    as it is.
     """
     seeds = sorted({s for by_seed in values.values() for s in by_seed})
     lines = [
@@ -150,11 +155,48 @@ def _by_seed_lines(
             by_seed = values.get((env, name))
             if not by_seed:
                 continue
-            cells = [f"{by_seed[s]:.1f}" if s in by_seed else "-" for s in seeds]
+            cells = [_by_seed_cell(by_seed[s]) if s in by_seed else "-" for s in seeds]
             lines.append(
                 f"| {ENV_TITLES.get(env, env)} | {label(name)} | " + " | ".join(cells) + " |"
             )
     return lines
+
+
+def _by_seed_cell(value: float | str) -> str:
+    return value if isinstance(value, str) else f"{value:.1f}"
+
+
+def reward_threshold(env: str) -> float | None:
+    """The ``reward_threshold`` Gymnasium registers for ``env`` (an alias or an id), if any.
+
+    The paper envs register theirs (``pps_explore.envs.registration``); ``None`` for an
+    env without one, or one this process cannot resolve.
+    """
+    try:
+        return gym.spec(resolve_env_id(env)).reward_threshold
+    except (ValueError, gym.error.Error):
+        return None
+
+
+def _past_threshold(
+    curves: Mapping[tuple[str, str, int], Sequence[tuple[int, float]]],
+) -> tuple[dict[tuple[str, str], dict[int, str]], dict[str, float]]:
+    """Each curve's evaluations at or above its env's reward threshold, as table cells.
+
+    A cell reads ``35/41 from 30,000``: 35 of the seed's 41 evaluations, the first at
+    step 30,000 (``0/41``: none). Envs without a threshold are left out. Also returns the
+    thresholds used, by env.
+    """
+    thresholds = {env: reward_threshold(env) for env, _, _ in curves}
+    cells: dict[tuple[str, str], dict[int, str]] = {}
+    for (env, method, seed), points in curves.items():
+        threshold = thresholds[env]
+        if threshold is None:
+            continue
+        past = [step for step, value in sorted(points) if value >= threshold]
+        first = f" from {past[0]:,}" if past else ""
+        cells.setdefault((env, method), {})[seed] = f"{len(past)}/{len(points)}{first}"
+    return cells, {env: t for env, t in thresholds.items() if t is not None}
 
 
 def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> str:
@@ -288,7 +330,11 @@ listed follows them, never dropped."""
 def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """The final evaluation return of each (env, method): median (25-75 %) over seeds.
 
-    Then a "By seed" table of each seed's final return (:func:`_by_seed_lines`).
+    Then a "By seed" table of each seed's final return (:func:`_by_seed_lines`), and one
+    of how many of each seed's evaluations reached its env's reward threshold
+    (:func:`reward_threshold`), from which step on: the success counts the final return
+    alone does not show (a seed that held the goal for 30 evaluations and lost it at the
+    end). Envs without a threshold have no row there.
 
     Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of quartiles.
 
@@ -298,6 +344,7 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     them (:func:`baselines.plots.row_return`): a seed's final return is its last one.
     """
     last: dict[tuple[str, str], dict[int, tuple[int, float]]] = {}
+    curves: dict[tuple[str, str, int], list[tuple[int, float]]] = {}
     for row in rows:
         value = row_return(row)
         if value is None:
@@ -306,6 +353,7 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
         step, seed = int(row["step"]), int(row["seed"])
         if step >= seeds.get(seed, (-1, 0.0))[0]:
             seeds[seed] = (step, value)
+        curves.setdefault((row["env"], row["method"], seed), []).append((step, value))
     envs = sorted({env for env, _ in last}, key=_env_order)
     present = {m for _, m in last}
     methods = [m for m in FINAL_METHODS if m in present] + sorted(present - set(FINAL_METHODS))
@@ -344,6 +392,22 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
         envs,
         methods,
     )
+    past, thresholds = _past_threshold(curves)
+    if past:
+        named = ", ".join(
+            f"{ENV_TITLES.get(env, env)} {thresholds[env]:g}" for env in envs if env in thresholds
+        )
+        lines += _by_seed_lines(
+            "Past the reward threshold, by seed",
+            "How many of each seed's evaluations returned at least the env's reward "
+            f"threshold (Gymnasium's `reward_threshold`: {named}), out of how many, and "
+            "the step of the first (online steps for the direct methods, offline updates "
+            "for the indirect ones); `-`: not run.",
+            ("env", "method"),
+            past,
+            [env for env in envs if env in thresholds],
+            methods,
+        )
     return "\n".join(lines) + "\n"
 
 

@@ -8,29 +8,40 @@ import gymnasium as gym
 
 NAMESPACE = "pps_explore"
 
-# alias -> (Gymnasium id, entry point, max_episode_steps)
-_ENVS: dict[str, tuple[str, str, int]] = {
+# alias -> (Gymnasium id, entry point, max_episode_steps, reward_threshold)
+_ENVS: dict[str, tuple[str, str, int, float]] = {
     "DoubleIntegrator": (
         f"{NAMESPACE}/DoubleIntegrator-v0",
         "pps_explore.envs.double_integrator:DoubleIntegratorEnv",
         200,
+        200.0,
     ),
     "PlanarArm": (
         f"{NAMESPACE}/PlanarArm-v0",
         "pps_explore.envs.planar_arm:PlanarArmEnv",
         200,
+        159.0,
     ),
     "Acrobot-cont": (
         f"{NAMESPACE}/Acrobot-cont-v0",
         "pps_explore.envs.acrobot:AcrobotContinuousEnv",
         500,
+        1.0,
     ),
     "MountainCar-cont": (
         f"{NAMESPACE}/MountainCar-cont-v0",
         "pps_explore.envs.mountain_car:MountainCarContinuousEnv",
         999,
+        90.0,
     ),
 }
+"""The paper envs. Each ``reward_threshold`` (Gymnasium's ``EnvSpec.reward_threshold``, the
+return at which a task counts as solved) is the return that only a policy past the env's
+local optimum gets (docs/environments.md): on the double integrator more than the near
+goal G1 can give in 200 steps (200), on the arm the return of the hand-made path round
+the shoulder stop (159.04, rounded down), on the Acrobot the goal's reward (1), on the car
+Gymnasium's own ``MountainCarContinuous-v0`` threshold (90: the goal's 100 less the action
+cost)."""
 
 ALIASES: dict[str, str] = {alias: spec[0] for alias, spec in _ENVS.items()}
 """Short name -> Gymnasium id, for the four paper environments."""
@@ -67,9 +78,14 @@ def gymnasium_counterpart_hint(env_id: str | None) -> str:
 
 def register_envs() -> None:
     """Register the paper environments with Gymnasium (idempotent)."""
-    for env_id, entry_point, max_steps in _ENVS.values():
+    for env_id, entry_point, max_steps, threshold in _ENVS.values():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)
+            gym.register(
+                id=env_id,
+                entry_point=entry_point,
+                max_episode_steps=max_steps,
+                reward_threshold=threshold,
+            )
 
 
 def resolve_env_id(name: str) -> str:

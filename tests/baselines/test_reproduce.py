@@ -15,6 +15,7 @@ import threading
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import minari
 import pytest
 
@@ -48,6 +49,7 @@ from baselines.grid.outputs import (
     RETURNS_FIELDS,
     coverage_markdown,
     returns_markdown,
+    reward_threshold,
     write_outputs,
 )
 from baselines.grid.presets import ENVS, PRESETS, config_differences
@@ -1169,7 +1171,34 @@ def test_returns_table_ignores_rows_without_a_return():
     rows = [line for line in md.splitlines() if line.startswith("| 1D Double Integrator")]
     assert rows[0] == "| 1D Double Integrator | 242.2 (2 seeds: 174.0, 310.5) |"
     assert "| env | method | 0 | 1 |" in md  # by seed: seed 2, of no return, has no column
-    assert rows[1:] == ["| 1D Double Integrator | PPS | 310.5 | 174.0 |"]
+    assert rows[1:] == [
+        "| 1D Double Integrator | PPS | 310.5 | 174.0 |",
+        "| 1D Double Integrator | PPS | 1/2 from 5,000 | 0/1 |",  # past 200: NaN not counted
+    ]
+
+
+def test_returns_table_counts_the_evaluations_past_each_envs_reward_threshold():
+    """The third table: evaluations at or above Gymnasium's ``reward_threshold``, the first."""
+    curve = {0: [(0, 1.0), (5_000, 250.0), (10_000, 150.0), (15_000, 200.0)], 1: [(0, 2.0)]}
+    rows = [
+        {"env": env, "method": "PPS", "seed": seed, "step": step, "mean_return": value}
+        for env in ("DoubleIntegrator", "Pendulum-v1")  # Pendulum registers no threshold
+        for seed, points in curve.items()
+        for step, value in points
+    ]
+    md = returns_markdown(rows, PRESETS["paper"])
+    past = md.split("## Past the reward threshold, by seed", 1)[1]
+    assert gym.spec("pps_explore/DoubleIntegrator-v0").reward_threshold == 200.0
+    assert gym.spec("Pendulum-v1").reward_threshold is None
+    assert "1D Double Integrator 200)" in past  # the threshold is named
+    table = [line for line in past.splitlines() if line.startswith("| ")]
+    assert table[1:] == ["| 1D Double Integrator | PPS | 2/4 from 5,000 | 0/1 |"]
+    assert (
+        reward_threshold("InvertedPendulum-v5") == gym.spec("InvertedPendulum-v5").reward_threshold
+    )
+    assert reward_threshold("NoSuchEnv-v0") is None
+    only_pendulum = [r for r in rows if r["env"] == "Pendulum-v1"]
+    assert "Past the reward threshold" not in returns_markdown(only_pendulum, PRESETS["paper"])
 
 
 def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path):

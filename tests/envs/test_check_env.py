@@ -71,3 +71,51 @@ def test_import_and_make() -> None:
     env = gym.make("pps_explore/Acrobot-cont-v0")
     obs, _ = env.reset(seed=1)
     np.testing.assert_array_equal(obs, np.zeros(4))
+
+
+# --- reward thresholds: the return only a policy past the env's local optimum gets -----
+
+
+def _episode_return(env_id: str, policy, state=None) -> float:
+    """The return of one episode of ``policy(obs) -> action``, from ``state`` if given."""
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    if state is not None:
+        require_linearizable(env).set_state(state)
+        obs = np.asarray(state, dtype=np.float64)
+    total, done = 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(policy(obs))
+        total, done = total + float(reward), terminated or truncated
+    return total
+
+
+def _pd_to(position: float):
+    """A PD law that drives the double integrator to ``position`` and holds it there."""
+    return lambda obs: np.clip([-2.0 * (obs[0] - position) - 2.5 * obs[1]], -1, 1).astype(
+        np.float32
+    )
+
+
+def test_every_paper_env_registers_a_reward_threshold() -> None:
+    for env_id in PAPER_ENV_IDS:
+        assert isinstance(gym.spec(env_id).reward_threshold, float), env_id
+
+
+def test_double_integrator_threshold_is_more_than_the_near_goal_gives() -> None:
+    env_id = "pps_explore/DoubleIntegrator-v0"
+    threshold = gym.spec(env_id).reward_threshold
+    near = _episode_return(env_id, _pd_to(-2.5))  # G1, reward at most 1 a step
+    far = _episode_return(env_id, _pd_to(6.0))  # G2, reward up to 2
+    assert near < threshold < far
+    assert threshold == MAX_STEPS[env_id] * 1.0  # G1's best reward on every step
+
+
+def test_car_threshold_is_gymnasiums_and_acrobot_threshold_is_the_goals_reward() -> None:
+    car = gym.spec("pps_explore/MountainCar-cont-v0").reward_threshold
+    assert car == gym.spec("MountainCarContinuous-v0").reward_threshold
+    acrobot = "pps_explore/Acrobot-cont-v0"
+    zero = np.zeros(1, dtype=np.float32)
+    at_goal = _episode_return(acrobot, lambda obs: zero, state=[np.pi, 0.0, 0.0, 0.0])
+    assert _episode_return(acrobot, lambda obs: zero) == 0.0  # hanging at rest: never
+    assert at_goal == gym.spec(acrobot).reward_threshold == 1.0

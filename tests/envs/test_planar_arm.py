@@ -141,6 +141,9 @@ def test_greedy_descent_ends_on_the_stops_and_the_path_around_earns_far_more(env
     # ... and still wins by far (measured: greedy ~9.7, path around ~159).
     assert greedy_return < 15.0
     assert around_return > 120.0
+    # The registered threshold is the path around's return, rounded down: greedy is far below.
+    assert around_return >= env.spec.reward_threshold == np.floor(around_return * 10) / 10
+    assert greedy_return < env.spec.reward_threshold
     assert around_return > 1.5 * greedy_return
     assert env.spec.max_episode_steps == len(path) - 1 == 200
 
