@@ -50,8 +50,10 @@ from decimal import Decimal
 from functools import cache
 from pathlib import Path
 
+import gymnasium
 import pytest
 
+import pps_explore  # noqa: F401  (registers the paper envs)
 from tests import gen_api
 from tests.helpers import EXE, subprocess_env
 
@@ -625,6 +627,12 @@ QUOTED_TABLES = (
 _NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
 """A number as the results tables print it (a sign, digits, maybe a decimal part)."""
 
+_PROSE_NUMBER = rf"-?\d{{1,3}}(?:,\d{{3}})+|{_NUMBER_TEXT}"
+"""A number as prose writes it: a step count with thousands commas (``30,000``) too."""
+
+_PAST_CELL = re.compile(r"(?P<count>\d+)/\d+(?: from (?P<first>[\d,]+))?")
+"""A cell of the past-threshold table: ``35/41 from 30,000``, or ``0/41``."""
+
 
 @dataclass(frozen=True)
 class QuotedMedians:
@@ -634,8 +642,10 @@ class QuotedMedians:
     number one entry of ``cells`` names in ``results/<results>/<table>``: for a
     ``(row, column)`` pair, the median (the leading number) of that cell of the summary
     table; for a :class:`Gap`, the difference of two such medians; for a :class:`Final`,
-    one seed's value in the "By seed" table. The phrase must appear in the section
-    under ``heading``, line breaks and spaces in it counting as any whitespace, so that
+    one seed's value in the "By seed" table; for a :class:`Past`, one seed's count (or
+    first step) in the table of evaluations past the reward threshold. The phrase must
+    appear in the section under ``heading``, line breaks and spaces in it counting as any
+    whitespace, so that
     a grid run that moves a number fails until the prose says the new one (which
     ``python -m tests.sync_quoted_tables`` writes in).
     """
@@ -645,7 +655,7 @@ class QuotedMedians:
     template: str
     results: str
     table: str
-    cells: tuple[tuple[str, str] | Gap | Final, ...]
+    cells: tuple[tuple[str, str] | Gap | Final | Past, ...]
 
 
 @dataclass(frozen=True)
@@ -668,6 +678,20 @@ class Final:
     env: str
     method: str
     seed: int
+
+
+@dataclass(frozen=True)
+class Past:
+    """One seed's count in ``returns.md``'s "Past the reward threshold" table.
+
+    How many of its evaluations reached its env's threshold (``35`` of ``35/41 from
+    30,000``), or with ``first`` the step of the first of them (``30,000``).
+    """
+
+    env: str
+    method: str
+    seed: int
+    first: bool = False
 
 
 _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
@@ -914,6 +938,144 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "### Q2: SAC on the",
+        "stays there: above 200 in {}, {}, {}, {}, {} and {} of its 41 evaluations, from {},"
+        " {}, {}, {}, {} and {} updates on.",
+        "paper",
+        "returns.md",
+        (
+            *(Past(_DI, "PPS", seed) for seed in range(6)),
+            *(Past(_DI, "PPS", seed, first=True) for seed in range(6)),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "the far goal, gets above 200 from {} updates on (in {} of 41 evaluations)",
+        "paper",
+        "returns.md",
+        (Past(_DI, "SAC(D_SAC)", 1, first=True), Past(_DI, "SAC(D_SAC)", 1)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "is above 200 in every evaluation from {} updates on ({} of 41)",
+        "paper",
+        "returns.md",
+        (Past(_DI, "SAC(D_SAC)", 4, first=True), Past(_DI, "SAC(D_SAC)", 4)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "SAC(D_SAC) is above 200 from {} updates on but for 199.3 at 30,000 ({} of 41)",
+        "paper",
+        "returns.md",
+        (Past(_DI, "SAC(D_SAC)", 8, first=True), Past(_DI, "SAC(D_SAC)", 8)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "159.0 from {} updates on at seeds 1 and 2 (in {} of 41 on each)",
+        "paper",
+        "returns.md",
+        (Past(_ARM, "SAC(D_SAC)", 1, first=True), Past(_ARM, "SAC(D_SAC)", 1)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "first at {}, {} and {} updates (in {}, {} and {} of 41 evaluations;",
+        "paper",
+        "returns.md",
+        (
+            *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3)),
+            *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3)),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "Online SAC does on seeds 0-3 and 5-7, from {}, {}, {}, {}, {}, {} and {} steps (in"
+        " {}, {}, {}, {}, {}, {} and {} of 21 evaluations).",
+        "paper",
+        "returns.md",
+        (
+            *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7)),
+            *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7)),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "first above 159.0 at {} steps (in {} of 21,",
+        "paper",
+        "returns.md",
+        (Past(_ARM, "DDPG", 7, first=True), Past(_ARM, "DDPG", 7)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "On seed 0, SAC reaches the goal in {} of its 41 evaluations: first at {} updates,",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 0), Past(_ACRO, "PPS", 0, first=True)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "it reaches the goal in {} of 41, first at {} updates;",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 1), Past(_ACRO, "PPS", 1, first=True)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "it reaches it from {} updates on, in {} of 41, and holds it over the last 26",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 3, first=True), Past(_ACRO, "PPS", 3)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "On seed 4 it reaches it from {} updates on and holds it in every evaluation from there"
+        " to the end ({} of 41, in a row). On seed 5 it reaches it from {} to 65,000 updates"
+        " ({} of 41, in a row)",
+        "paper",
+        "returns.md",
+        (
+            Past(_ACRO, "PPS", 4, first=True),
+            Past(_ACRO, "PPS", 4),
+            Past(_ACRO, "PPS", 5, first=True),
+            Past(_ACRO, "PPS", 5),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "Online DDPG reaches the goal from {} and {} steps on (seeds 0 and 1; in {} and {} of 21"
+        " evaluations) and from {} steps at seed 3 (in {} of 21,",
+        "paper",
+        "returns.md",
+        (
+            Past(_ACRO, "DDPG", 0, first=True),
+            Past(_ACRO, "DDPG", 1, first=True),
+            Past(_ACRO, "DDPG", 0),
+            Past(_ACRO, "DDPG", 1),
+            Past(_ACRO, "DDPG", 3, first=True),
+            Past(_ACRO, "DDPG", 3),
+        ),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "and from {} steps at seed 6 (in {} of 21;",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "DDPG", 6, first=True), Past(_ACRO, "DDPG", 6)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
         "(SAC on SAC's data has the best median, {} above it)",
         "paper",
         "returns.md",
@@ -968,15 +1130,24 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
                 f"{rel(source)}: {cell.env} / {cell.method} has no seed {cell.seed}"
             )
             texts.append(value)
+        elif isinstance(cell, Past):
+            past = {
+                tuple(row[:2]): dict(zip(tables[2][0], row, strict=True)) for row in tables[2][1:]
+            }
+            m = _PAST_CELL.fullmatch(past[(cell.env, cell.method)][str(cell.seed)])
+            assert m and (m["first"] or not cell.first), (
+                f"{rel(source)}: {cell.env} / {cell.method} seed {cell.seed}: no {cell}"
+            )
+            texts.append(m["first"] if cell.first else m["count"])
         else:
             texts.append(median(*cell))
     return texts
 
 
-def phrase_pattern(template: str, group: str = _NUMBER_TEXT) -> re.Pattern[str]:
+def phrase_pattern(template: str, group: str = _PROSE_NUMBER) -> re.Pattern[str]:
     """``template`` as a pattern: any whitespace for its spaces, a group per ``{}``.
 
-    Each group matches ``group``: by default any number (:data:`_NUMBER_TEXT`).
+    Each group matches ``group``: by default any number (:data:`_PROSE_NUMBER`).
     """
     words = [re.escape(part) for part in template.split("{}")]
     body = words[0] + "".join(f"({group}){w}" for w in words[1:])
@@ -1013,8 +1184,8 @@ def test_phrase_pattern_spans_line_breaks_and_captures_each_number() -> None:
     assert not phrase_pattern("medians {} and {} %").search(text)
 
 
-def test_gap_and_final_agree_with_the_committed_curves() -> None:
-    """A :class:`Gap` and a :class:`Final` give what ``returns.csv`` itself says."""
+def test_gap_final_and_past_agree_with_the_committed_curves() -> None:
+    """A :class:`Gap`, a :class:`Final` and a :class:`Past` give what ``returns.csv`` says."""
     with (ROOT / "baselines" / "results" / "paper" / "returns.csv").open() as f:
         rows = [r for r in csv.DictReader(f) if r["env"] == "DoubleIntegrator"]
     finals: dict[str, dict[int, float]] = {}
@@ -1037,6 +1208,17 @@ def test_gap_and_final_agree_with_the_committed_curves() -> None:
         "", "", "", "paper", "returns.md", (Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)")),)
     )
     assert median_texts(flipped) == [gap[1:] if gap.startswith("-") else f"-{gap}"]
+    threshold = gymnasium.spec("pps_explore/DoubleIntegrator-v0").reward_threshold
+    curve = sorted(
+        (int(r["step"]), float(r["mean_return"]))
+        for r in rows
+        if r["method"] == "SAC" and r["seed"] == "1"
+    )
+    past = [step for step, value in curve if value >= threshold]
+    counted = QuotedMedians(
+        "", "", "", "paper", "returns.md", (Past(_DI, "SAC", 1), Past(_DI, "SAC", 1, first=True))
+    )
+    assert median_texts(counted) == [str(len(past)), f"{past[0]:,}"]
 
 
 @dataclass(frozen=True)
