@@ -107,13 +107,16 @@ def test_loads_in_a_fresh_process_elsewhere(collected, root, tmp_path) -> None:
         ds = minari.load_dataset({DATASET_ID!r})
         env = ds.recover_environment()
         obs, _ = env.reset(seed=0)
-        print(json.dumps([ds.total_steps, ds.total_episodes, env.spec.id, obs.tolist()]))
+        spec = env.spec
+        seen = [ds.total_steps, ds.total_episodes, spec.id, spec.reward_threshold, obs.tolist()]
+        print(json.dumps(seen))
         """
     )
     out = run_python(code, root, cwd=tmp_path, check=True)
-    steps, episodes, env_id, obs = json.loads(out.stdout.strip().splitlines()[-1])
+    steps, episodes, env_id, threshold, obs = json.loads(out.stdout.strip().splitlines()[-1])
     assert (steps, episodes, env_id) == (STEPS, collected[2].total_episodes, ENV_ID)
     assert obs == pytest.approx([-np.pi / 6, 0.0])
+    assert threshold == gym.spec(ENV_ID).reward_threshold == 90.0  # the spec travels whole
 
 
 def test_same_seed_same_dataset(collected, root) -> None:
