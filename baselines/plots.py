@@ -154,6 +154,22 @@ def _env_alias(env: str) -> str:
     return by_id.get(env, env)
 
 
+def reward_threshold(env: str) -> float | None:
+    """The ``reward_threshold`` Gymnasium registers for ``env`` (an alias or an id), if any.
+
+    The paper envs register theirs (``pps_explore.envs.registration``); ``None`` for an
+    env without one, or one this process cannot resolve.
+    """
+    import gymnasium as gym
+
+    from pps_explore.envs import resolve_env_id
+
+    try:
+        return gym.spec(resolve_env_id(env)).reward_threshold
+    except (ValueError, gym.error.Error):
+        return None
+
+
 def _ordered(names: Iterable[str], order: Sequence[str]) -> list[str]:
     """Distinct ``names``: those in ``order`` first (in that order), then the rest as met."""
     seen = list(dict.fromkeys(names))
@@ -321,7 +337,8 @@ def plot_learning_curves(
     SAC) are dashed, indirect ones (SAC(D_DDPG), SAC(D_SAC), PPS, from a fixed buffer)
     solid, each method in the same color in every panel. A dotted vertical line marks
     the largest step of the direct curves: their online interaction budget, where they
-    stop (the paper's center line).
+    stop (the paper's center line); a dash-dotted horizontal one the env's reward
+    threshold (:func:`reward_threshold`), where it registers one.
 
     Args:
         returns_csv: The runner's ``returns.csv``.
@@ -349,7 +366,7 @@ def plot_learning_curves(
     fig = Figure(figsize=learning_curves_figsize(len(envs)), dpi=dpi, layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
     seen: list[str] = []
-    budget_drawn = few_drawn = False
+    budget_drawn = few_drawn = threshold_drawn = False
     for k, env in enumerate(envs):
         ax = axes[k // ncols][k % ncols]
         env_rows = [r for r in rows if r["env"] == env]
@@ -373,6 +390,10 @@ def plot_learning_curves(
                 ax.fill_between(steps, q25, q75, color=color, alpha=0.2, lw=0)
             if method not in seen:
                 seen.append(method)
+        threshold = reward_threshold(env)
+        if threshold is not None:
+            ax.axhline(threshold, color="0.35", lw=0.9, ls="-.", zorder=0)
+            threshold_drawn = True
         direct_steps = [_step(r["step"]) for r in env_rows if kinds.get(r["method"]) == "direct"]
         if direct_steps:
             ax.axvline(max(direct_steps), color="0.35", lw=0.9, ls=":", zorder=0)
@@ -397,6 +418,8 @@ def plot_learning_curves(
     if budget_drawn:
         note += ", stopping at their interaction budget (dotted line)"
     note += "; solid: indirect (fixed buffer)"
+    if threshold_drawn:
+        note += "; dash-dotted: the env's reward threshold"
     fig.legend(  # as wide as the panels: 2 entries and ~50 characters of note per panel
         handles,
         labels,

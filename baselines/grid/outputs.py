@@ -11,8 +11,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
 from baselines.atomic import atomic_write_text, read_json
 from baselines.cli_common import one_line
 from baselines.grid.cells import finished_cells, offline_curve_path
@@ -28,8 +26,7 @@ from baselines.grid.presets import (
     TABLE_COLUMNS,
     Preset,
 )
-from baselines.plots import FEW_SEEDS, few_seeds_label, row_return
-from pps_explore.envs import resolve_env_id
+from baselines.plots import FEW_SEEDS, few_seeds_label, reward_threshold, row_return
 
 __all__ = [
     "COVERAGE_FIELDS",
@@ -39,7 +36,6 @@ __all__ = [
     "draw_figures",
     "returns_markdown",
     "returns_rows",
-    "reward_threshold",
     "write_outputs",
 ]
 
@@ -164,18 +160,6 @@ def _by_seed_lines(
 
 def _by_seed_cell(value: float | str) -> str:
     return value if isinstance(value, str) else f"{value:.1f}"
-
-
-def reward_threshold(env: str) -> float | None:
-    """The ``reward_threshold`` Gymnasium registers for ``env`` (an alias or an id), if any.
-
-    The paper envs register theirs (``pps_explore.envs.registration``); ``None`` for an
-    env without one, or one this process cannot resolve.
-    """
-    try:
-        return gym.spec(resolve_env_id(env)).reward_threshold
-    except (ValueError, gym.error.Error):
-        return None
 
 
 def _past_threshold(

@@ -222,6 +222,30 @@ def test_learning_curves_draw_each_seed_of_a_two_seed_method(tmp_path, monkeypat
     assert bands == [([0.5, 5.5], [1.5, 7.5])]  # PPS only: np.percentile of three seeds
 
 
+def test_learning_curves_mark_each_envs_reward_threshold(tmp_path, monkeypatch):
+    """A horizontal line at the threshold the env registers; none for an env without one."""
+    import gymnasium as gym
+    from matplotlib.axes import Axes
+
+    rows = [
+        {"env": env, "method": "PPS", "kind": "indirect", "learner": "", "dataset_collector": "",
+         "seed": 0, "step": step, "mean_return": 1.0, "returns": ""}
+        for env in ("DoubleIntegrator", "Pendulum-v1")
+        for step in (0, 100)
+    ]  # fmt: skip
+    drawn: list[float] = []
+    axhline = Axes.axhline
+
+    def record(self, y=0, *args, **kwargs):
+        drawn.append(y)
+        return axhline(self, y, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "axhline", record)
+    path = _write_csv(tmp_path / "r.csv", RETURNS_FIELDS, rows)
+    plot_learning_curves(path, tmp_path / "c.png", dpi=DPI)
+    assert drawn == [gym.spec("pps_explore/DoubleIntegrator-v0").reward_threshold] == [200.0]
+
+
 def test_legend_labels_give_seed_counts_only_where_methods_differ():
     def rows(counts):  # {method: {env: n_seeds}}, two steps per seed
         return [

@@ -49,13 +49,12 @@ from baselines.grid.outputs import (
     RETURNS_FIELDS,
     coverage_markdown,
     returns_markdown,
-    reward_threshold,
     write_outputs,
 )
 from baselines.grid.presets import ENVS, PRESETS, config_differences
 from baselines.grid.stages import StageReport, offline_stage, run_cells, try_cell_lock
 from baselines.grid.workers import _same_but_timing, init_worker, replaced_summary, run_cell
-from baselines.plots import FEW_SEEDS
+from baselines.plots import FEW_SEEDS, reward_threshold
 from baselines.reproduce import main
 from pps_explore.provenance import host_info, source_info
 from tests.helpers import REPO, popen, run_module
