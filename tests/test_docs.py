@@ -1109,9 +1109,13 @@ def results_tables(results: str, table: str) -> tuple[Path, list[list[list[str]]
 def median_texts(quoted: QuotedMedians) -> list[str]:
     """The numbers ``quoted`` names, as its committed table prints them."""
     source, tables = results_tables(quoted.results, quoted.table)
-    summary, by_seed = tables[0], tables[1]
-    rows = {row[0]: dict(zip(summary[0], row, strict=True)) for row in summary[1:]}
-    seeds = {tuple(row[:2]): dict(zip(by_seed[0], row, strict=True)) for row in by_seed[1:]}
+    rows = {row[0]: dict(zip(tables[0][0], row, strict=True)) for row in tables[0][1:]}
+
+    def by_seed(table: list[list[str]]) -> dict[tuple[str, ...], dict[str, str]]:
+        return {tuple(row[:2]): dict(zip(table[0], row, strict=True)) for row in table[1:]}
+
+    seeds = by_seed(tables[1])
+    past = by_seed(tables[2]) if len(tables) > 2 else {}  # returns.md's third table
 
     def median(row: str, column: str) -> str:
         m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))
@@ -1131,9 +1135,6 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
             )
             texts.append(value)
         elif isinstance(cell, Past):
-            past = {
-                tuple(row[:2]): dict(zip(tables[2][0], row, strict=True)) for row in tables[2][1:]
-            }
             m = _PAST_CELL.fullmatch(past[(cell.env, cell.method)][str(cell.seed)])
             assert m and (m["first"] or not cell.first), (
                 f"{rel(source)}: {cell.env} / {cell.method} seed {cell.seed}: no {cell}"
