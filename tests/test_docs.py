@@ -1052,6 +1052,30 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "### Q2: SAC on the",
+        "On seed 6 it reaches it from {} updates on, in {} of 41:",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 6, first=True), Past(_ACRO, "PPS", 6)),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "On seed 7 it reaches it at {} updates, the earliest of any PPS seed,",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 7, first=True),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
+        "so it ends at 1 ({} of 41).",
+        "paper",
+        "returns.md",
+        (Past(_ACRO, "PPS", 7),),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
+        "### Q2: SAC on the",
         "Online DDPG reaches the goal from {} and {} steps on (seeds 0 and 1; in {} and {} of 21"
         " evaluations) and from {} steps at seed 3 (in {} of 21,",
         "paper",
@@ -1577,6 +1601,13 @@ QUOTED_COUNTS = (
         "On the Acrobot, DDPG covers more on {} seeds (",
         "paper",
         (_ACRO_DDPG_ABOVE_PPS,),
+    ),
+    QuotedCounts(
+        "docs/reproduction.md",
+        "## Paper preset",
+        "So PPS holds the Acrobot's goal at the end on {} seeds, and its median",
+        "paper",
+        (SeedCount(_ACRO, "PPS", _ACRO_GOAL),),
     ),
 )
 
