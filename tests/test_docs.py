@@ -923,14 +923,14 @@ QUOTED_MEDIANS = (
         "docs/reproduction.md",
         "### Q2: SAC on the",
         "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
-        " {}, {}, {} and {} (seeds 0-7), SAC(D_SAC) at {}, {}, {}, {}, {} and {} (seeds 1-5"
+        " {}, {}, {}, {} and {} (seeds 0-8), SAC(D_SAC) at {}, {}, {}, {}, {} and {} (seeds 1-5"
         " and 7), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the goal,"
         " at {}.",
         "paper",
         "returns.md",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(4)),
-            *(Final(_ARM, "SAC", seed) for seed in range(8)),
+            *(Final(_ARM, "SAC", seed) for seed in range(9)),
             *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7)),
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
@@ -993,13 +993,13 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "### Q2: SAC on the",
-        "Online SAC does on seeds 0-3 and 5-7, from {}, {}, {}, {}, {}, {} and {} steps (in"
-        " {}, {}, {}, {}, {}, {} and {} of 21 evaluations).",
+        "Online SAC does on seeds 0-3 and 5-8, from {}, {}, {}, {}, {}, {}, {} and {} steps (in"
+        " {}, {}, {}, {}, {}, {}, {} and {} of 21 evaluations;",
         "paper",
         "returns.md",
         (
-            *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7)),
-            *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7)),
+            *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
+            *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
         ),
     ),
     QuotedMedians(
