@@ -588,14 +588,17 @@ class Quoted:
     source_index: int = 0
 
 
+_Q2 = "### Q2: SAC on the"
+"""The heading of docs/reproduction.md's Q2 section (of the paper preset)."""
+
 QUOTED_TABLES = (
     Quoted("docs/reproduction.md", "### Q1: coverage", 0, "quick", "coverage.md"),
     Quoted("docs/reproduction.md", "### Q2: returns", 0, "quick", "returns.md"),
     Quoted("docs/reproduction.md", "## Paper preset", 0, "paper", "coverage.md"),
     Quoted("docs/reproduction.md", "## Paper preset", 1, "paper", "coverage.md", source_index=1),
-    Quoted("docs/reproduction.md", "### Q2: SAC on the", 0, "paper", "returns.md"),
-    Quoted("docs/reproduction.md", "### Q2: SAC on the", 1, "paper", "returns.md", source_index=1),
-    Quoted("docs/reproduction.md", "### Q2: SAC on the", 2, "paper", "returns.md", source_index=2),
+    Quoted("docs/reproduction.md", _Q2, 0, "paper", "returns.md"),
+    Quoted("docs/reproduction.md", _Q2, 1, "paper", "returns.md", source_index=1),
+    Quoted("docs/reproduction.md", _Q2, 2, "paper", "returns.md", source_index=2),
     Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
     Quoted(
         "docs/environments.md",
@@ -695,6 +698,14 @@ class Past:
 
 
 _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
+
+
+def _q2_returns(
+    template: str, cells: tuple[tuple[str, str] | Gap | Final | Past, ...]
+) -> QuotedMedians:
+    """A phrase of docs/reproduction.md's Q2 section quoting the paper preset's returns.md."""
+    return QuotedMedians("docs/reproduction.md", _Q2, template, "paper", "returns.md", cells)
+
 
 QUOTED_MEDIANS = (
     QuotedMedians(
@@ -801,101 +812,57 @@ QUOTED_MEDIANS = (
         "coverage.md",
         ((_ACRO, "PPS"),),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "So SAC(D_SAC), at {} by the median",
-        "paper",
-        "returns.md",
         ((_DI, "SAC(D_SAC)"),),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "behind it on the arm (by the median, {} against {};",
-        "paper",
-        "returns.md",
         ((_ARM, "PPS"), (_ARM, "SAC(D_SAC)")),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "on the arm SAC on SAC's data has the best median ({}, online SAC {};",
-        "paper",
-        "returns.md",
         ((_ARM, "SAC(D_SAC)"), (_ARM, "SAC")),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "It ends at {}, {}, {}, {}, {} and {}. The paper saw the same dip",
-        "paper",
-        "returns.md",
         tuple(Final(_DI, "PPS", seed) for seed in range(6)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "at {}, level with SAC on the PPS data; SAC trained on the seed-1 DDPG dataset, the"
         " saturated one, never gets above 22 and ends at {}.",
-        "paper",
-        "returns.md",
         (Final(_DI, "SAC(D_SAC)", 1), Final(_DI, "SAC(D_DDPG)", 1)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "ends at {}, SAC(D_SAC) between 154 and 172 from 5,000 updates on and ends at {};",
-        "paper",
-        "returns.md",
         (Final(_DI, "SAC(D_DDPG)", 3), Final(_DI, "SAC(D_SAC)", 3)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "on (37 of 41) and ends at {}, above every PPS seed but seed 0; SAC on the saturated"
         " DDPG dataset (32 rewards above 1) never gets above 35 and ends at {}.",
-        "paper",
-        "returns.md",
         (Final(_DI, "SAC(D_SAC)", 4), Final(_DI, "SAC(D_DDPG)", 4)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "25,000 updates on and ends at {}; SAC(D_SAC) is above 200",
-        "paper",
-        "returns.md",
         (Final(_DI, "SAC(D_DDPG)", 8),),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "115,000, and ends at {}, above every PPS seed but seed 0. So SAC(D_SAC), at {} by"
         " the median of its four seeds, is the double integrator's best median, {} above"
         " PPS's",
-        "paper",
-        "returns.md",
         (
             Final(_DI, "SAC(D_SAC)", 8),
             (_DI, "SAC(D_SAC)"),
             Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "(in 32 of 41 on each) and ends at {} and {}, above every online SAC seed but seed 7's {}",
-        "paper",
-        "returns.md",
         (Final(_ARM, "SAC(D_SAC)", 1), Final(_ARM, "SAC(D_SAC)", 2), Final(_ARM, "SAC", 7)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "on the double integrator at seed 1 ({} and {}; SAC(D_SAC)'s seeds 4 and 8, {} and"
         " {}, are within",
-        "paper",
-        "returns.md",
         (
             Final(_DI, "PPS", 1),
             Final(_DI, "SAC(D_SAC)", 1),
@@ -903,31 +870,19 @@ QUOTED_MEDIANS = (
             Final(_DI, "SAC(D_SAC)", 8),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "ahead of it at seed 3 ({} against {}), though {} below it by the median",
-        "paper",
-        "returns.md",
         (Final(_DI, "PPS", 3), Final(_DI, "SAC(D_SAC)", 3), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "80,000; final {}, {}, {}, {}, {} and {})",
-        "paper",
-        "returns.md",
         tuple(Final(_CAR, "PPS", seed) for seed in range(6)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
         " {}, {}, {}, {} and {} (seeds 0-8), SAC(D_SAC) at {}, {}, {}, {}, {} and {} (seeds 1-5"
         " and 7), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the goal,"
         " at {}.",
-        "paper",
-        "returns.md",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(4)),
             *(Final(_ARM, "SAC", seed) for seed in range(9)),
@@ -935,113 +890,65 @@ QUOTED_MEDIANS = (
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "stays there: above 200 in {}, {}, {}, {}, {} and {} of its 41 evaluations, from {},"
         " {}, {}, {}, {} and {} updates on.",
-        "paper",
-        "returns.md",
         (
             *(Past(_DI, "PPS", seed) for seed in range(6)),
             *(Past(_DI, "PPS", seed, first=True) for seed in range(6)),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "the far goal, gets above 200 from {} updates on (in {} of 41 evaluations)",
-        "paper",
-        "returns.md",
         (Past(_DI, "SAC(D_SAC)", 1, first=True), Past(_DI, "SAC(D_SAC)", 1)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "is above 200 in every evaluation from {} updates on ({} of 41)",
-        "paper",
-        "returns.md",
         (Past(_DI, "SAC(D_SAC)", 4, first=True), Past(_DI, "SAC(D_SAC)", 4)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "SAC(D_SAC) is above 200 from {} updates on but for 199.3 at 30,000 ({} of 41)",
-        "paper",
-        "returns.md",
         (Past(_DI, "SAC(D_SAC)", 8, first=True), Past(_DI, "SAC(D_SAC)", 8)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "159.0 from {} updates on at seeds 1 and 2 (in {} of 41 on each)",
-        "paper",
-        "returns.md",
         (Past(_ARM, "SAC(D_SAC)", 1, first=True), Past(_ARM, "SAC(D_SAC)", 1)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "first at {}, {} and {} updates (in {}, {} and {} of 41 evaluations;",
-        "paper",
-        "returns.md",
         (
             *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3)),
             *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3)),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "Online SAC does on seeds 0-3 and 5-8, from {}, {}, {}, {}, {}, {}, {} and {} steps (in"
         " {}, {}, {}, {}, {}, {}, {} and {} of 21 evaluations;",
-        "paper",
-        "returns.md",
         (
             *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
             *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "first above 159.0 at {} steps (in {} of 21,",
-        "paper",
-        "returns.md",
         (Past(_ARM, "DDPG", 7, first=True), Past(_ARM, "DDPG", 7)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "On seed 0, SAC reaches the goal in {} of its 41 evaluations: first at {} updates,",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 0), Past(_ACRO, "PPS", 0, first=True)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "it reaches the goal in {} of 41, first at {} updates;",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 1), Past(_ACRO, "PPS", 1, first=True)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "it reaches it from {} updates on, in {} of 41, and holds it over the last 26",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 3, first=True), Past(_ACRO, "PPS", 3)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "On seed 4 it reaches it from {} updates on and holds it in every evaluation from there"
         " to the end ({} of 41, in a row). On seed 5 it reaches it from {} to 65,000 updates"
         " ({} of 41, in a row)",
-        "paper",
-        "returns.md",
         (
             Past(_ACRO, "PPS", 4, first=True),
             Past(_ACRO, "PPS", 4),
@@ -1049,37 +956,21 @@ QUOTED_MEDIANS = (
             Past(_ACRO, "PPS", 5),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "On seed 6 it reaches it from {} updates on, in {} of 41:",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 6, first=True), Past(_ACRO, "PPS", 6)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "On seed 7 it reaches it at {} updates, the earliest of any PPS seed,",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 7, first=True),),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "so it ends at 1 ({} of 41).",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "PPS", 7),),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "Online DDPG reaches the goal from {} and {} steps on (seeds 0 and 1; in {} and {} of 21"
         " evaluations) and from {} steps at seed 3 (in {} of 21,",
-        "paper",
-        "returns.md",
         (
             Past(_ACRO, "DDPG", 0, first=True),
             Past(_ACRO, "DDPG", 1, first=True),
@@ -1089,20 +980,12 @@ QUOTED_MEDIANS = (
             Past(_ACRO, "DDPG", 3),
         ),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "and from {} steps at seed 6 (in {} of 21;",
-        "paper",
-        "returns.md",
         (Past(_ACRO, "DDPG", 6, first=True), Past(_ACRO, "DDPG", 6)),
     ),
-    QuotedMedians(
-        "docs/reproduction.md",
-        "### Q2: SAC on the",
+    _q2_returns(
         "(SAC on SAC's data has the best median, {} above it)",
-        "paper",
-        "returns.md",
         (Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),),
     ),
     QuotedMedians(
@@ -1308,25 +1191,25 @@ QUOTED_SEEDS = (
     ),
     QuotedSeeds(
         "docs/reproduction.md",
-        "### Q2: SAC on the",
+        _Q2,
         "The direct methods, at {}, are evaluated after their",
         (SeedList("paper", "returns.md", ("DDPG", "SAC")),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
-        "### Q2: SAC on the",
+        _Q2,
         "on the PPS dataset, after 2*10^5 updates, at {}. SAC on the DDPG",
         (SeedList("paper", "returns.md", ("PPS",)),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
-        "### Q2: SAC on the",
+        _Q2,
         "(SAC(D_DDPG), SAC(D_SAC)) has run at {}.",
         (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)")),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
-        "### Q2: SAC on the",
+        _Q2,
         "**The indirect baselines, at {}, are as good as their data",
         (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)")),),
     ),
@@ -1491,8 +1374,6 @@ class QuotedCounts:
     results: str
     counts: tuple[SeedCount, ...]
 
-
-_Q2 = "### Q2: SAC on the"
 
 _ACRO_DDPG_ABOVE_PPS = SeedCount(_ACRO, "DDPG", "PPS", "coverage.md")
 """The Acrobot's DDPG datasets that cover more than every PPS dataset."""

@@ -171,7 +171,7 @@ def _past_threshold(
     step 30,000 (``0/41``: none). Envs without a threshold are left out. Also returns the
     thresholds used, by env.
     """
-    thresholds = {env: reward_threshold(env) for env, _, _ in curves}
+    thresholds = {env: reward_threshold(env) for env in {env for env, _, _ in curves}}
     cells: dict[tuple[str, str], dict[int, str]] = {}
     for (env, method, seed), points in curves.items():
         threshold = thresholds[env]
@@ -327,17 +327,15 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     ``mean_return`` is empty or NaN are ignored, as the learning-curve figure ignores
     them (:func:`baselines.plots.row_return`): a seed's final return is its last one.
     """
-    last: dict[tuple[str, str], dict[int, tuple[int, float]]] = {}
     curves: dict[tuple[str, str, int], list[tuple[int, float]]] = {}
     for row in rows:
         value = row_return(row)
-        if value is None:
-            continue
-        seeds = last.setdefault((row["env"], row["method"]), {})
-        step, seed = int(row["step"]), int(row["seed"])
-        if step >= seeds.get(seed, (-1, 0.0))[0]:
-            seeds[seed] = (step, value)
-        curves.setdefault((row["env"], row["method"], seed), []).append((step, value))
+        if value is not None:
+            key = (row["env"], row["method"], int(row["seed"]))
+            curves.setdefault(key, []).append((int(row["step"]), value))
+    last: dict[tuple[str, str], dict[int, tuple[int, float]]] = {}
+    for (env, method, seed), points in curves.items():  # the last row of the latest step
+        last.setdefault((env, method), {})[seed] = max(reversed(points), key=lambda p: p[0])
     envs = sorted({env for env, _ in last}, key=_env_order)
     present = {m for _, m in last}
     methods = [m for m in FINAL_METHODS if m in present] + sorted(present - set(FINAL_METHODS))
