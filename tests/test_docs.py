@@ -599,6 +599,8 @@ QUOTED_TABLES = (
     Quoted("docs/reproduction.md", _Q2, 0, "paper", "returns.md"),
     Quoted("docs/reproduction.md", _Q2, 1, "paper", "returns.md", source_index=1),
     Quoted("docs/reproduction.md", _Q2, 2, "paper", "returns.md", source_index=2),
+    Quoted("docs/reproduction.md", "## Paper preset", 2, "paper", "coverage.md", source_index=2),
+    Quoted("docs/reproduction.md", _Q2, 3, "paper", "returns.md", source_index=3),
     Quoted("docs/environments.md", "### MuJoCo results", 0, "mujoco", "coverage.md"),
     Quoted(
         "docs/environments.md",
@@ -658,7 +660,7 @@ class QuotedMedians:
     template: str
     results: str
     table: str
-    cells: tuple[tuple[str, str] | Gap | Final | Past, ...]
+    cells: tuple[tuple[str, str] | Gap | Final | Past | Improvement, ...]
 
 
 @dataclass(frozen=True)
@@ -697,17 +699,61 @@ class Past:
     first: bool = False
 
 
+@dataclass(frozen=True)
+class Improvement:
+    """PPS against one method on one env, in a results file's improvement table.
+
+    The last table of a ``coverage.md`` or ``returns.md`` ("PPS against each ..."):
+    ``P(PPS > method)`` (``0.75`` of ``0.75 (p 0.029)``), or with ``p`` the p-value of
+    its rank test (``0.029``).
+    """
+
+    env: str
+    method: str
+    p: bool = False
+
+
+_IMPROVEMENT_CELL = re.compile(r"(?P<chance>\d\.\d\d) \(p (?P<p>[^)]+)\)")
+"""A cell of an improvement table: ``0.75 (p 0.029)``."""
+
 _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
 
 
 def _q2_returns(
-    template: str, cells: tuple[tuple[str, str] | Gap | Final | Past, ...]
+    template: str, cells: tuple[tuple[str, str] | Gap | Final | Past | Improvement, ...]
 ) -> QuotedMedians:
     """A phrase of docs/reproduction.md's Q2 section quoting the paper preset's returns.md."""
     return QuotedMedians("docs/reproduction.md", _Q2, template, "paper", "returns.md", cells)
 
 
+def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
+    """PPS against ``method`` on ``env``: the probability of improvement and its p."""
+    return Improvement(env, method), Improvement(env, method, p=True)
+
+
 QUOTED_MEDIANS = (
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Paper preset",
+        "Against the Acrobot's DDPG, P(PPS > DDPG) is {} (p {})",
+        "paper",
+        "coverage.md",
+        _pair(_ACRO, "DDPG"),
+    ),
+    _q2_returns(
+        "against online SAC (P {}, p {}) and SAC(D_SAC) (P {}, p {}) these seeds show",
+        (*_pair(_DI, "SAC"), *_pair(_DI, "SAC(D_SAC)")),
+    ),
+    _q2_returns(
+        "On the arm it is ahead of online DDPG (P {}, p {}) and behind online SAC (P {}, p {}) "
+        "and SAC(D_SAC) (P {}, p {})",
+        (*_pair(_ARM, "DDPG"), *_pair(_ARM, "SAC"), *_pair(_ARM, "SAC(D_SAC)")),
+    ),
+    _q2_returns(
+        "On the Acrobot it is ahead of online SAC (P {}, p {}), which never reaches the goal, "
+        "and level with online DDPG (P {}, p {})",
+        (*_pair(_ACRO, "SAC"), *_pair(_ACRO, "DDPG")),
+    ),
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
@@ -1023,6 +1069,14 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
 
     seeds = by_seed(tables[1])
     past = by_seed(tables[2]) if len(tables) > 2 else {}  # returns.md's third table
+    improvement = next(  # the last table: PPS against each other method
+        (
+            {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
+            for t in tables
+            if len(t[0]) > 1 and t[0][1].startswith("P(PPS > ")
+        ),
+        {},
+    )
 
     def median(row: str, column: str) -> str:
         m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))
@@ -1047,6 +1101,11 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
                 f"{rel(source)}: {cell.env} / {cell.method} seed {cell.seed}: no {cell}"
             )
             texts.append(m["first"] if cell.first else m["count"])
+        elif isinstance(cell, Improvement):
+            found = improvement.get(cell.env, {}).get(f"P(PPS > {cell.method})", "")
+            m = _IMPROVEMENT_CELL.fullmatch(found)
+            assert m, f"{rel(source)}: no PPS against {cell.method} on {cell.env}"
+            texts.append(m["p"] if cell.p else m["chance"])
         else:
             texts.append(median(*cell))
     return texts

@@ -26,6 +26,7 @@ from baselines.grid.presets import (
     TABLE_COLUMNS,
     Preset,
 )
+from baselines.improvement import probability_of_improvement, rank_sum_p_value
 from baselines.plots import FEW_SEEDS, few_seeds_label, reward_threshold, row_return
 
 __all__ = [
@@ -183,10 +184,72 @@ def _past_threshold(
     return cells, {env: t for env, t in thresholds.items() if t is not None}
 
 
+REFERENCE = "PPS"
+"""The method (and collector) the improvement tables compare every other one with."""
+
+
+def _p_text(p_value: float) -> str:
+    """A p-value to three decimals, or to two significant digits below 0.001 (never 0)."""
+    return f"{p_value:.3f}" if p_value >= 0.001 else f"{p_value:.1e}"
+
+
+def _improvement_lines(
+    heading: str,
+    titles: tuple[str, str],
+    subject: str,
+    values: Mapping[tuple[str, str], Mapping[int, float]],
+    envs: Sequence[str],
+    names: Sequence[str],
+) -> list[str]:
+    """A ``## heading`` table: PPS against each other name, env by env, over their seeds.
+
+    A cell reads ``0.75 (p 0.026)``: :func:`probability_of_improvement` of PPS's values
+    over the name's (each seed's ``subject``), and :func:`rank_sum_p_value`; ``-`` where
+    either has no seed on that env. ``titles``: the first column's and the names' (env
+    and method, or collector). No table (``[]``) where PPS has no value anywhere or
+    nothing to be compared with.
+    """
+    others = [n for n in names if n != REFERENCE and any((e, n) in values for e in envs)]
+    rows = [env for env in envs if values.get((env, REFERENCE))]
+    if not others or not rows:
+        return []
+    lines = [
+        "",
+        f"## {heading}",
+        "",
+        f"`P`: the chance that a PPS seed drawn at random has a higher {subject} than a "
+        f"seed of the column's {titles[1]} drawn at random, ties counting half (the "
+        "Mann-Whitney U over every pair of seeds, rliable's probability of improvement); "
+        "0.5 is no difference, 1 every pair won by PPS. `p`: the two-sided p-value of the "
+        "rank-sum test of no difference, exact (every split of the pooled seeds, ties at "
+        "mid-ranks; twice the smaller tail), not corrected for the table's many "
+        "comparisons; with `n` and `m` seeds it cannot be below 2/C(n+m, n), 0.1 at three "
+        "seeds a side. `-`: a side not run.",
+        "",
+        f"| {titles[0]} | " + " | ".join(f"P(PPS > {n})" for n in others) + " |",
+        "|" + "---|" * (len(others) + 1),
+    ]
+    for env in rows:
+        ours = list(values[(env, REFERENCE)].values())
+        cells = []
+        for name in others:
+            theirs = list(values.get((env, name), {}).values())
+            if not theirs:
+                cells.append("-")
+                continue
+            chance = probability_of_improvement(ours, theirs)
+            p_value = rank_sum_p_value(ours, theirs)
+            cells.append(f"{chance:.2f} (p {_p_text(p_value)})")
+        lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     """Table 1 of the paper from the collect records, with the paper's numbers beside.
 
-    Then a "By seed" table of every record's coverage (:func:`_by_seed_lines`).
+    Then a "By seed" table of every record's coverage (:func:`_by_seed_lines`), and
+    PPS's probability of covering more than each other collector, with its exact rank test
+    (:func:`_improvement_lines`).
     """
     by_seed: dict[tuple[str, str], dict[int, float]] = {}
     steps: set[int] = set()
@@ -240,6 +303,15 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
         envs,
         [*TABLE_COLUMNS, *extra, *others],
         lambda c: COLLECTOR_TITLES.get(c, c),
+    )
+    titled = {(env, COLLECTOR_TITLES.get(c, c)): v for (env, c), v in by_seed.items()}
+    lines += _improvement_lines(
+        "PPS against each collector",
+        ("Environment", "collector"),
+        "coverage",
+        titled,
+        envs,
+        [COLLECTOR_TITLES.get(c, c) for c in (*TABLE_COLUMNS, *extra, *others)],
     )
     return "\n".join(lines) + "\n"
 
@@ -318,7 +390,10 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
     of how many of each seed's evaluations reached its env's reward threshold
     (:func:`reward_threshold`), from which step on: the success counts the final return
     alone does not show (a seed that held the goal for 30 evaluations and lost it at the
-    end). Envs without a threshold have no row there.
+    end). Envs without a threshold have no row there. Last, PPS against each other
+    method by the final return: the probability of improvement and its exact rank test
+    (:func:`_improvement_lines`), which say how far a handful of seeds lets the medians
+    be told apart.
 
     Few seeds (:func:`baselines.plots.few_seeds_label`) show their values instead of quartiles.
 
@@ -390,6 +465,9 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], preset: Preset) -> str:
             [env for env in envs if env in thresholds],
             methods,
         )
+    lines += _improvement_lines(
+        "PPS against each method", ("env", "method"), "final return", finals, envs, methods
+    )
     return "\n".join(lines) + "\n"
 
 

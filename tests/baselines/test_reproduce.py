@@ -1119,12 +1119,67 @@ def test_coverage_table_cells_median_iqr_and_one_seed():
     assert cells[3] == "21.0 (1 seed)"
     assert cells[5] == f"{q50:.1f} ({q75 - q25:.1f})"
     assert cells[-1] == "1/5"
-    by_seed = md[md.index("## By seed") :].splitlines()
+    by_seed = md[md.index("## By seed") : md.index("## PPS against")].splitlines()
     assert "| Environment | collector | 0 | 1 | 2 | 3 | 4 | 7 |" in by_seed
-    assert rows[1:] == [  # the table's collector order: SAC before PPS
+    assert rows[1:3] == [  # the table's collector order: SAC before PPS
         "| 1D Double Integrator | SAC | - | - | - | - | - | 21.0 |",
         "| 1D Double Integrator | PPS | 94.0 | 94.6 | 93.1 | 95.2 | 94.3 | - |",
     ]
+    # PPS's five seeds all above SAC's one: P 1, p = 2/C(6, 1) (the rank test's floor)
+    assert rows[3:] == ["| 1D Double Integrator | 1.00 (p 0.333) |"]
+
+
+def test_improvement_tables_compare_pps_with_each_other_method_over_pairs_of_seeds():
+    """The last table of ``returns.md`` and ``coverage.md``: PPS against each other one.
+
+    Its cells against pairs counted by hand and against scipy's exact Mann-Whitney test;
+    ``-`` where the other has no seed on the env, no row where PPS has none.
+    """
+    import numpy as np
+    from scipy import stats
+
+    finals = {
+        ("DoubleIntegrator", "PPS"): [3.0, 4.0, 5.0, 7.0],
+        ("DoubleIntegrator", "DDPG"): [1.0, 2.0, 6.0],
+        ("DoubleIntegrator", "SAC(D_SAC)"): [0.5, 2.5],
+        ("PlanarArm", "PPS"): [9.0],
+        ("Acrobot-cont", "DDPG"): [1.0, 0.0],  # no PPS: no row
+    }
+    rows = [
+        {"env": env, "method": method, "seed": seed, "step": step, "mean_return": r}
+        for (env, method), values in finals.items()
+        for seed, value in enumerate(values)
+        for step, r in ((0, -1.0), (200_000, value))
+    ]
+    md = returns_markdown(rows, PRESETS["paper"])
+    table = md.split("## PPS against each method", 1)[1]
+    lines = [line for line in table.splitlines() if line.startswith("| ")]
+    p_ddpg = stats.mannwhitneyu([3.0, 4.0, 5.0, 7.0], [1.0, 2.0, 6.0], method="exact").pvalue
+    assert f"{p_ddpg:.3f}" == "0.400"
+    assert lines == [
+        "| env | P(PPS > DDPG) | P(PPS > SAC(D_SAC)) |",
+        "| 1D Double Integrator | 0.75 (p 0.400) | 1.00 (p 0.133) |",  # 9 of 12; 2/C(6, 2)
+        "| 2-Link Planar Arm | - | - |",
+    ]
+    records = [
+        {"env": "Acrobot-cont", "collector": c, "seed": s, "coverage": v, "steps": 100_000}
+        for c, values in {"pps": [12.0, 12.0, 11.0], "ddpg": [12.0, 2.0, 16.5, 0.1]}.items()
+        for s, v in enumerate(values)
+    ]
+    cov = coverage_markdown(records, PRESETS["paper"]).split("## PPS against each collector")[1]
+    lines = [line for line in cov.splitlines() if line.startswith("| ")]
+    # each 12 ties 12, beats 2 and 0.1, loses to 16.5 (2.5); 11 beats 2 and 0.1: 7 of 12
+    p_tied = stats.permutation_test(  # ties: the exact test enumerates the splits
+        ([12.0, 12.0, 11.0], [12.0, 2.0, 16.5, 0.1]),
+        lambda x, y, axis: stats.mannwhitneyu(x, y, axis=axis).statistic,
+        permutation_type="independent",
+        n_resamples=np.inf,
+    ).pvalue
+    assert f"{p_tied:.3f}" == "0.914"
+    assert lines == ["| Environment | P(PPS > DDPG) |", "| Acrobot | 0.58 (p 0.914) |"]
+    assert "PPS against" not in returns_markdown(
+        [r for r in rows if r["method"] != "PPS"], PRESETS["paper"]
+    )
 
 
 @pytest.mark.parametrize(
