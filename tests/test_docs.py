@@ -750,6 +750,10 @@ QUOTED_MEDIANS = (
         (*_pair(_ARM, "DDPG"), *_pair(_ARM, "SAC"), *_pair(_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
+        "it is ahead of online SAC (P {}) and level with online DDPG (P {}) and SAC(D_DDPG) (P {})",
+        (Improvement(_ACRO, "SAC"), Improvement(_ACRO, "DDPG"), Improvement(_ACRO, "SAC(D_DDPG)")),
+    ),
+    _q2_returns(
         "On the Acrobot it is ahead of online SAC (P {}, p {}), which never reaches the goal, "
         "and level with online DDPG (P {}, p {})",
         (*_pair(_ACRO, "SAC"), *_pair(_ACRO, "DDPG")),
