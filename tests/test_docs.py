@@ -734,6 +734,14 @@ def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
 QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
+        "## Where it stands",
+        "a PPS dataset covers more than a DDPG one with probability {} (p {},",
+        "paper",
+        "coverage.md",
+        _pair(_ACRO, "DDPG"),
+    ),
+    QuotedMedians(
+        "docs/reproduction.md",
         "## Paper preset",
         "Against the Acrobot's DDPG, P(PPS > DDPG) is {} (p {})",
         "paper",
