@@ -733,6 +733,30 @@ def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
 
 QUOTED_MEDIANS = (
     QuotedMedians(
+        "docs/planner.md",
+        "### Measured against uniform sampling",
+        "three envs (P {} on the double integrator, p {}, the least",
+        "sampler",
+        "coverage.md",
+        _pair(_DI, "PPS-RA"),
+    ),
+    QuotedMedians(
+        "docs/planner.md",
+        "### Measured against uniform sampling",
+        "by the final return P is {} (p {}) on the double integrator and {} (p {}) on the arm",
+        "sampler",
+        "returns.md",
+        (*_pair(_DI, "PPS-RA"), *_pair(_ARM, "PPS-RA")),
+    ),
+    QuotedMedians(
+        "docs/environments.md",
+        "### MuJoCo results",
+        "every PPS dataset more than every SAC one (P {}, p {} on InvertedPendulum",
+        "mujoco",
+        "coverage.md",
+        _pair("InvertedPendulum-v5", "SAC"),
+    ),
+    QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
         "a PPS dataset covers more than a DDPG one with probability {} (p {},",
