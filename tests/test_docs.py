@@ -782,6 +782,10 @@ QUOTED_MEDIANS = (
         (*_pair(_ARM, "DDPG"), *_pair(_ARM, "SAC"), *_pair(_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
+        "Planar arm: behind online SAC (P(PPS > SAC) {} over every pair of seeds, p {})",
+        _pair(_ARM, "SAC"),
+    ),
+    _q2_returns(
         "it is ahead of online SAC (P {}) and level with online DDPG (P {}) and SAC(D_DDPG) (P {})",
         (Improvement(_ACRO, "SAC"), Improvement(_ACRO, "DDPG"), Improvement(_ACRO, "SAC(D_DDPG)")),
     ),
