@@ -782,6 +782,14 @@ QUOTED_MEDIANS = (
         (*_pair(_ARM, "DDPG"), *_pair(_ARM, "SAC"), *_pair(_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
+        "ends above every seed of every other method (P {}, {}, {} and {})",
+        tuple(Improvement(_CAR, m) for m in ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)")),
+    ),
+    _q2_returns(
+        "ends above every DDPG and SAC(D_DDPG) seed (P {} and {})",
+        (Improvement(_DI, "DDPG"), Improvement(_DI, "SAC(D_DDPG)")),
+    ),
+    _q2_returns(
         "Planar arm: behind online SAC (P(PPS > SAC) {} over every pair of seeds, p {})",
         _pair(_ARM, "SAC"),
     ),
