@@ -853,7 +853,7 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "by the median ({} against {} and {}, the row's best)",
+        "by the median ({} against {}, the row's best, and {})",
         "paper",
         "returns.md",
         ((_ARM, "PPS"), (_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
@@ -915,8 +915,8 @@ QUOTED_MEDIANS = (
         ((_ARM, "PPS"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "on the arm SAC on SAC's data has the best median ({}, online SAC {};",
-        ((_ARM, "SAC(D_SAC)"), (_ARM, "SAC")),
+        "on the arm online SAC has the best median ({}, SAC on SAC's data {};",
+        ((_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
         "It ends at {}, {}, {}, {}, {} and {}. The paper saw the same dip",
@@ -974,13 +974,13 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
-        " {}, {}, {}, {} and {} (seeds 0-8), SAC(D_SAC) at {}, {}, {}, {}, {} and {} (seeds 1-5"
-        " and 7), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the goal,"
-        " at {}.",
+        " {}, {}, {}, {} and {} (seeds 0-8), SAC(D_SAC) at {}, {}, {}, {}, {}, {} and {} (seeds"
+        " 1-5, 7 and 8), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the"
+        " goal, at {}.",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(4)),
             *(Final(_ARM, "SAC", seed) for seed in range(9)),
-            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7)),
+            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8)),
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
     ),
