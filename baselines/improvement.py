@@ -71,7 +71,7 @@ def _doubled_midranks(values: np.ndarray) -> np.ndarray:
     return ranks
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=8)  # the largest, C(20, 10) rows of 10, is 15 MB
 def _splits(total: int, size: int) -> np.ndarray:
     """Every ``size``-subset of ``range(total)``, one per row."""
     combos = itertools.combinations(range(total), size)
