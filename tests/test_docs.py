@@ -974,12 +974,12 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
-        " {}, {}, {}, {} and {} (seeds 0-8), SAC(D_SAC) at {}, {}, {}, {}, {}, {} and {} (seeds"
+        " {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {} and {} (seeds"
         " 1-5, 7 and 8), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the"
         " goal, at {}.",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(4)),
-            *(Final(_ARM, "SAC", seed) for seed in range(9)),
+            *(Final(_ARM, "SAC", seed) for seed in range(10)),
             *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8)),
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
@@ -1016,11 +1016,11 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "Online SAC does on seeds 0-3 and 5-8, from {}, {}, {}, {}, {}, {}, {} and {} steps (in"
-        " {}, {}, {}, {}, {}, {}, {} and {} of 21 evaluations;",
+        "Online SAC does on seeds 0-3 and 5-9, from {}, {}, {}, {}, {}, {}, {}, {} and {} steps"
+        " (in {}, {}, {}, {}, {}, {}, {}, {} and {} of 21 evaluations;",
         (
-            *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
-            *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7, 8)),
+            *(Past(_ARM, "SAC", seed, first=True) for seed in (0, 1, 2, 3, 5, 6, 7, 8, 9)),
+            *(Past(_ARM, "SAC", seed) for seed in (0, 1, 2, 3, 5, 6, 7, 8, 9)),
         ),
     ),
     _q2_returns(
