@@ -26,6 +26,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.stats import rankdata
 
 __all__ = ["EXACT_LIMIT", "probability_of_improvement", "rank_sum_p_value"]
 
@@ -56,21 +57,6 @@ def probability_of_improvement(first: Sequence[float], second: Sequence[float]) 
     return (wins + ties / 2) / (x.size * y.size)
 
 
-def _doubled_midranks(values: np.ndarray) -> np.ndarray:
-    """Twice the mid-rank (1-based) of each value: integers, so that sums compare exactly."""
-    order = np.argsort(values, kind="stable")
-    ranks = np.empty(len(values), dtype=np.int64)
-    sorted_values = values[order]
-    start = 0
-    while start < len(values):
-        end = start
-        while end + 1 < len(values) and sorted_values[end + 1] == sorted_values[start]:
-            end += 1
-        ranks[order[start : end + 1]] = start + end + 2  # 2 * mean of ranks start+1..end+1
-        start = end + 1
-    return ranks
-
-
 @functools.lru_cache(maxsize=8)  # the largest, C(20, 10) rows of 10, is 15 MB
 def _splits(total: int, size: int) -> np.ndarray:
     """Every ``size``-subset of ``range(total)``, one per row."""
@@ -96,7 +82,8 @@ def rank_sum_p_value(first: Sequence[float], second: Sequence[float]) -> float:
     _check(first, second)
     n, m = len(first), len(second)
     pooled = np.asarray([*first, *second], dtype=float)
-    ranks = _doubled_midranks(pooled)
+    # Twice the mid-ranks are whole numbers, so that the rank sums below compare exactly.
+    ranks = np.rint(2 * rankdata(pooled)).astype(np.int64)
     # Twice the rank sum of the first (an integer); 2U is it less n (n + 1), centred on n m.
     observed = int(ranks[:n].sum())
     if math.comb(n + m, n) <= EXACT_LIMIT:

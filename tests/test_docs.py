@@ -575,8 +575,9 @@ class Quoted:
     ``index``: which table of the section (0 the first); ``renames``: the page's column
     titles that differ from the table's (``{page title: table title}``); ``source_index``:
     which table of the results file (0 the summary, 1 its "By seed" table, 2 the by-seed
-    counts of evaluations past the reward threshold of a ``returns.md``). The page may
-    leave columns out, never rows.
+    counts of evaluations past the reward threshold of a ``returns.md``, then the table of
+    PPS against each other method: 3 in a ``returns.md``, 2 in a ``coverage.md``). The
+    page may leave columns out, never rows.
     """
 
     page: str

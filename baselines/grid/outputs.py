@@ -184,8 +184,8 @@ def _past_threshold(
     return cells, {env: t for env, t in thresholds.items() if t is not None}
 
 
-REFERENCE = "PPS"
-"""The method (and collector) the improvement tables compare every other one with."""
+REFERENCE = COLLECTOR_TITLES["pps"]
+"""The method (and collector) the improvement tables compare every other one with: PPS."""
 
 
 def _p_text(p_value: float) -> str:
@@ -295,13 +295,14 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
     others = sorted(present - set(TABLE_COLUMNS) - set(extra))
     if others:
         lines += ["", f"Other collectors (not in the table): {', '.join(others)}."]
+    order = [*TABLE_COLUMNS, *extra, *others]  # the collectors, in the tables' order
     lines += _by_seed_lines(
         "By seed",
         "Each dataset's coverage (%), by seed; `-`: not run.",
         ("Environment", "collector"),
         by_seed,
         envs,
-        [*TABLE_COLUMNS, *extra, *others],
+        order,
         lambda c: COLLECTOR_TITLES.get(c, c),
     )
     titled = {(env, COLLECTOR_TITLES.get(c, c)): v for (env, c), v in by_seed.items()}
@@ -311,7 +312,7 @@ def coverage_markdown(records: Sequence[Mapping[str, Any]], preset: Preset) -> s
         "coverage",
         titled,
         envs,
-        [COLLECTOR_TITLES.get(c, c) for c in (*TABLE_COLUMNS, *extra, *others)],
+        [COLLECTOR_TITLES.get(c, c) for c in order],
     )
     return "\n".join(lines) + "\n"
 
