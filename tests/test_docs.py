@@ -1117,7 +1117,8 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
         return {tuple(row[:2]): dict(zip(table[0], row, strict=True)) for row in table[1:]}
 
     seeds = by_seed(tables[1])
-    past = by_seed(tables[2]) if len(tables) > 2 else {}  # returns.md's third table
+    past_tables = markdown_tables(section_lines(source, "## Past the reward threshold"))
+    past = by_seed(past_tables[0]) if past_tables else {}  # returns.md only
     improvement = next(  # the last table: PPS against each other method
         (
             {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
@@ -1145,6 +1146,7 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
             )
             texts.append(value)
         elif isinstance(cell, Past):
+            assert past, f"{rel(source)} has no 'Past the reward threshold' table"
             m = _PAST_CELL.fullmatch(past[(cell.env, cell.method)][str(cell.seed)])
             assert m and (m["first"] or not cell.first), (
                 f"{rel(source)}: {cell.env} / {cell.method} seed {cell.seed}: no {cell}"
