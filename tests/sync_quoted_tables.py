@@ -5,10 +5,10 @@ cell for cell, the committed ``baselines/results/<dir>/coverage.md`` or ``return
 it quotes, and that a table's bold cells are each row's best medians, and that each
 phrase of ``QUOTED_MEDIANS`` gives the medians it names (or their gaps, one seed's
 final return or count past the threshold, or PPS's probability of improvement and its
-p), each of ``QUOTED_SEEDS`` the seeds that have run, and each of ``QUOTED_COUNTS`` how
-many seeds are past a threshold (a return or a coverage). After a grid run changes
-those files, this rewrites the quoted tables and those phrases' numbers, seed lists and
-counts from them so that nobody copies them by hand::
+p), each of ``QUOTED_SEEDS`` the seeds that have run (or how many), and each of
+``QUOTED_COUNTS`` how many seeds are past a threshold (a return or a coverage). After a
+grid run changes those files, this rewrites the quoted tables and those phrases'
+numbers, seed lists and counts from them so that nobody copies them by hand::
 
     .venv/bin/python -m tests.sync_quoted_tables          # rewrite the pages
     .venv/bin/python -m tests.sync_quoted_tables --check  # exit 1 if one is stale

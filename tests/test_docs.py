@@ -1246,13 +1246,16 @@ class SeedList:
     ``methods`` are rows of the by-seed table of ``results/<results>/<table>``; a seed
     counts as run on an env where each of them has a value there (not ``-``). With
     ``missing`` the list is of the seeds not run yet, out of the seed columns of the
-    preset's ``coverage.md`` by-seed table (all of the preset's seeds).
+    preset's ``coverage.md`` by-seed table (all of the preset's seeds). With ``counted``
+    the sentence gives how many seeds each env has, not which: ``three to eight seeds``
+    (the fewest and the most over the envs), ``nine seeds`` where all envs have as many.
     """
 
     results: str
     table: str
     methods: tuple[str, ...]
     missing: bool = False
+    counted: bool = False
 
 
 @dataclass(frozen=True)
@@ -1289,6 +1292,12 @@ QUOTED_SEEDS = (
             SeedList("paper", "returns.md", ("PPS",)),
             SeedList("paper", "returns.md", ("DDPG", "SAC")),
         ),
+    ),
+    QuotedSeeds(
+        "docs/reproduction.md",
+        "## Where it stands",
+        "and SAC on the DDPG and SAC data at {}; the tables and the commands",
+        (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)"), counted=True),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
@@ -1390,7 +1399,18 @@ def seed_list_text(wanted: SeedList) -> str:
             "a sentence cannot give one list for them"
         )
         by_env[env] = sorted(set(every) - sets[0]) if wanted.missing else sorted(sets[0])
+    if wanted.counted:
+        return seeds_count_text([len(seeds) for seeds in by_env.values()])
     return with_seed_noun(seeds_text(by_env))
+
+
+def seeds_count_text(counts: list[int]) -> str:
+    """How many seeds the envs have, in words: ``three to eight seeds``, ``one seed``."""
+    low, high = min(counts), max(counts)
+    assert 0 <= low and high < len(COUNT_WORDS), counts
+    if low == high:
+        return "no seed" if low == 0 else f"{COUNT_WORDS[low]} seed{'' if low == 1 else 's'}"
+    return f"{'zero' if low == 0 else COUNT_WORDS[low]} to {COUNT_WORDS[high]} seeds"
 
 
 def seeds_pattern(template: str) -> re.Pattern[str]:
@@ -1419,6 +1439,12 @@ def test_prose_gives_the_seeds_that_have_run(quoted: QuotedSeeds) -> None:
         f"{quoted.page}: {quoted.template!r} gives {got}, the results tables {want} "
         "(python -m tests.sync_quoted_tables writes them in)"
     )
+
+
+def test_seeds_count_text_gives_the_fewest_and_the_most_seeds_in_words() -> None:
+    assert seeds_count_text([3, 8, 5, 4]) == "three to eight seeds"
+    assert seeds_count_text([9, 9]) == "nine seeds" and seeds_count_text([1]) == "one seed"
+    assert seeds_count_text([0, 2]) == "zero to two seeds" and seeds_count_text([0]) == "no seed"
 
 
 def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
