@@ -778,9 +778,14 @@ QUOTED_MEDIANS = (
         (*_pair(_DI, "SAC"), *_pair(_DI, "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "On the arm it is ahead of online DDPG (P {}, p {}) and behind online SAC (P {}, p {}) "
-        "and SAC(D_SAC) (P {}, p {})",
-        (*_pair(_ARM, "DDPG"), *_pair(_ARM, "SAC"), *_pair(_ARM, "SAC(D_SAC)")),
+        "On the arm it is ahead of online DDPG (P {}, p {}) and SAC(D_DDPG) (P {}, p {}) and"
+        " behind online SAC (P {}, p {}) and SAC(D_SAC) (P {}, p {})",
+        (
+            *_pair(_ARM, "DDPG"),
+            *_pair(_ARM, "SAC(D_DDPG)"),
+            *_pair(_ARM, "SAC"),
+            *_pair(_ARM, "SAC(D_SAC)"),
+        ),
     ),
     _q2_returns(
         "ends above every seed of every other method (P {}, {}, {} and {})",
@@ -854,7 +859,7 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "by the median ({} against {}, the row's best, and {})",
+        "by the median ({} against {} and {}, the row's two best)",
         "paper",
         "returns.md",
         ((_ARM, "PPS"), (_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
@@ -916,7 +921,7 @@ QUOTED_MEDIANS = (
         ((_ARM, "PPS"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "on the arm online SAC has the best median ({}, SAC on SAC's data {};",
+        "on the arm online SAC and SAC on SAC's data have the two best medians ({} and {};",
         ((_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
@@ -975,13 +980,13 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "on the PPS data ends at {}, {}, {} and {} (seeds 0-3), online SAC at {}, {}, {}, {},"
-        " {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {} and {} (seeds"
-        " 1-5, 7 and 8), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches the"
-        " goal, at {}.",
+        " {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {} and {}"
+        " (seeds 1-5 and 7-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
+        " the goal, at {}.",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(4)),
             *(Final(_ARM, "SAC", seed) for seed in range(10)),
-            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8)),
+            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8, 9)),
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
     ),
