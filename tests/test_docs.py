@@ -1757,6 +1757,37 @@ def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
     )
 
 
+def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
+    """The ``--describe`` block's finished counts are those of ``baselines/results/paper``.
+
+    Its ``re-collect`` line and its hours depend on the machine and its Minari root, but
+    how many cells have finished is in the committed results; a grid run that adds some
+    fails this until the block is run again.
+    """
+    from baselines.grid.cells import collect_cells, is_finished, offline_cells
+    from baselines.grid.presets import PRESETS
+
+    block = describe_block(ROOT / "docs" / "reproduction.md")
+    preset, out = PRESETS["paper"], ROOT / "baselines" / "results" / "paper"
+    finished = 0
+    for stage, cells in (("collect", collect_cells(preset)), ("offline", offline_cells(preset))):
+        done = sum(is_finished(out, cell) for cell in cells)
+        finished += done
+        shown = re.search(
+            rf"^\s*{stage}\s+(\d+) of (\d+) cells finished, (\d+) to run", block.code, re.M
+        )
+        assert shown, f"{block.label}: no {stage!r} line"
+        assert [int(g) for g in shown.groups()] == [done, len(cells), len(cells) - done], (
+            f"{block.label} shows {stage} {shown.group(0).split(None, 1)[1]!r}; the committed "
+            f"results hold {done} of {len(cells)} (rerun --describe after the grid run)"
+        )
+    paced = re.search(r"at the pace of the (\d+) finished cells here", block.code)
+    assert paced and int(paced.group(1)) == finished, (
+        f"{block.label}: the 'at the pace' line names {paced and paced.group(1)} finished "
+        f"cells, the committed results hold {finished}"
+    )
+
+
 _ROW_KEY = {"env", "environment"}
 """Titles of the first column: the row's env, the key rows are matched by."""
 _SUB_KEY = {"collector", "method"}
