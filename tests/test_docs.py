@@ -1765,14 +1765,13 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
     fails this until the block is run again.
     """
     from baselines.grid.cells import collect_cells, is_finished, offline_cells
+    from baselines.grid.estimates import measured_paces
     from baselines.grid.presets import PRESETS
 
     block = describe_block(ROOT / "docs" / "reproduction.md")
     preset, out = PRESETS["paper"], ROOT / "baselines" / "results" / "paper"
-    finished = 0
     for stage, cells in (("collect", collect_cells(preset)), ("offline", offline_cells(preset))):
         done = sum(is_finished(out, cell) for cell in cells)
-        finished += done
         shown = re.search(
             rf"^\s*{stage}\s+(\d+) of (\d+) cells finished, (\d+) to run", block.code, re.M
         )
@@ -1781,10 +1780,11 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
             f"{block.label} shows {stage} {shown.group(0).split(None, 1)[1]!r}; the committed "
             f"results hold {done} of {len(cells)} (rerun --describe after the grid run)"
         )
+    timed = sum(map(len, measured_paces(preset, out).values()))  # what that line counts
     paced = re.search(r"at the pace of the (\d+) finished cells here", block.code)
-    assert paced and int(paced.group(1)) == finished, (
+    assert paced and int(paced.group(1)) == timed, (
         f"{block.label}: the 'at the pace' line names {paced and paced.group(1)} finished "
-        f"cells, the committed results hold {finished}"
+        f"cells, the committed results hold {timed} with a recorded time"
     )
 
 
