@@ -1361,13 +1361,17 @@ def seeds_text(by_env: dict[str, list[int]]) -> str:
 
     ``{DI: [0, 1], ARM: [0, 1], ACRO: [0, 1, 2]}`` gives ``0-1 (0-2 on the Acrobot)``.
     Envs (in the table's row order) that share a list are named together; the list most
-    envs share (the first such, at a tie) is the one said first.
+    envs share (the first such, at a tie) is the one said first. When that list is empty,
+    only the envs with seeds are said: ``9 on the Acrobot``, not ``none (9 on the
+    Acrobot)``.
     """
     groups: dict[str, list[str]] = {}
     for env, seeds in by_env.items():
         groups.setdefault(seed_ranges(seeds), []).append(ENV_PROSE.get(env, env))
     main = max(groups, key=lambda text: len(groups[text]))
     others = [f"{text} on {_and(envs)}" for text, envs in groups.items() if text != main]
+    if main == "none" and others:
+        return "; ".join(others)
     return main + (f" ({'; '.join(others)})" if others else "")
 
 
@@ -1375,9 +1379,10 @@ def with_seed_noun(text: str) -> str:
     """:func:`seeds_text` with its first list named, ``seed`` for one seed, else ``seeds``.
 
     ``9 (8-9 on the arm)`` gives ``seed 9 (8-9 on the arm)``, ``0-5 (0-3 on the arm)``
-    gives ``seeds 0-5 (0-3 on the arm)``; ``none`` stays as it is.
+    gives ``seeds 0-5 (0-3 on the arm)``, ``9 on the car`` gives ``seed 9 on the car``;
+    ``none`` stays as it is.
     """
-    first = text.split(" (", 1)[0]
+    first = text.split(" (", 1)[0].split(" on ", 1)[0]
     if first == "none":
         return text
     return f"{'seed' if first.isdigit() else 'seeds'} {text}"
@@ -1462,6 +1467,15 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
         "1 (none on the arm; 5-6 on the car)"
     )
     assert seeds_text(dict.fromkeys(four, [0, 1, 2])) == "0-2"
+    assert seeds_text({_DI: [], _ARM: [], _ACRO: [9], _CAR: []}) == "9 on the Acrobot"
+    assert seeds_text({_DI: [], _ARM: [8, 9], _ACRO: [9], _CAR: []}) == (
+        "8-9 on the arm; 9 on the Acrobot"
+    )
+    assert seeds_text(dict.fromkeys(four, [])) == "none"
+    assert with_seed_noun("9 on the Acrobot") == "seed 9 on the Acrobot"
+    assert with_seed_noun("8-9 on the arm; 9 on the Acrobot") == (
+        "seeds 8-9 on the arm; 9 on the Acrobot"
+    )
     assert with_seed_noun("9 (8-9 on the arm)") == "seed 9 (8-9 on the arm)"
     assert with_seed_noun("0-5 (3 on the arm)") == "seeds 0-5 (3 on the arm)"
     assert with_seed_noun("1 and 4") == "seeds 1 and 4" and with_seed_noun("none") == "none"
@@ -1523,8 +1537,8 @@ QUOTED_COUNTS = (
     QuotedCounts(
         "docs/reproduction.md",
         "## Where it stands",
-        "online DDPG does on {}, online SAC on {} (at seed 7 only in its last evaluation),"
-        " SAC on SAC's data on {} (median",
+        "online DDPG does on {} (at seed 9 it gets past it and falls back), online SAC on {}"
+        " (at seed 7 only in its last evaluation), SAC on SAC's data on {} (median",
         "paper",
         (
             SeedCount(_DI, "DDPG", _DI_FAR_GOAL),
