@@ -804,7 +804,8 @@ QUOTED_MEDIANS = (
         (Improvement(_ACRO, "SAC"), Improvement(_ACRO, "DDPG"), Improvement(_ACRO, "SAC(D_DDPG)")),
     ),
     _q2_returns(
-        "On the Acrobot it is ahead of online SAC (P {}, p {}), which never reaches the goal, "
+        "On the Acrobot it is ahead of online SAC (P {}, p {}), which reaches the goal on one "
+        "seed of ten (seed 9), "
         "and level with online DDPG (P {}, p {})",
         (*_pair(_ACRO, "SAC"), *_pair(_ACRO, "DDPG")),
     ),
@@ -1307,11 +1308,8 @@ QUOTED_SEEDS = (
     QuotedSeeds(
         "docs/reproduction.md",
         "## Where it stands",
-        "**Not run yet:** online DDPG and SAC at {}, SAC on the PPS data at {},",
-        (
-            SeedList("paper", "returns.md", ("DDPG", "SAC"), missing=True),
-            SeedList("paper", "returns.md", ("PPS",), missing=True),
-        ),
+        "**Not run yet:** SAC on the PPS data at {},",
+        (SeedList("paper", "returns.md", ("PPS",), missing=True),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
