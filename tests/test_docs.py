@@ -1800,6 +1800,53 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
     )
 
 
+_OWN_PACE = re.compile(
+    r"^\s*on this host .*? at the pace of the (?P<cells>\d+) of them that ran on a machine like "
+    r"this one [^\n]*?(?:; (?P<borrowed>\d+) cells? of a kind or env this host has not run at "
+    r"the pace above x(?P<relative>[\d.]+) |$)",
+    re.M,
+)
+"""The ``on this host`` line of a ``--describe`` block: its cells, and those it scales."""
+
+_OWN_PACE_PROSE = (
+    ("cells", "The `on this host` line rests on the {} cells whose records name"),
+    ("relative", "By the median they ran at {} of the pace of all the cells of their kind"),
+    ("relative", "(the line's `x{}`)"),
+    ("borrowed", "the line scales the {} cells of kinds and envs this machine has not run"),
+)
+"""What the paragraph under the ``--describe`` block repeats of its ``on this host`` line."""
+
+
+def test_describe_paragraph_repeats_the_blocks_own_host_counts() -> None:
+    """The paragraph that explains the ``on this host`` line quotes that line's numbers.
+
+    How many cells ran on a machine like the one the block was run on, the factor it scales
+    the others by, and how many it scales: a rerun of ``--describe`` on another machine
+    changes all three, and the paragraph has to say so too.
+    """
+    page = ROOT / "docs" / "reproduction.md"
+    block = describe_block(page)
+    line = _OWN_PACE.search(block.code)
+    lines = page.read_text().splitlines()
+    closing = block.line + len(block.code.splitlines())  # 0-based index of the closing fence
+    after = "\n".join(lines[closing + 1 :]).split("\n#", 1)[0]  # up to the next heading
+    if line is None:
+        assert "on this host` line rests on" not in after, (
+            f"{block.label} has no 'on this host' line, but the paragraph after it explains one"
+        )
+        return
+    for key, template in _OWN_PACE_PROSE:
+        want = line[key]
+        found = phrase_pattern(template).search(after)
+        if want is None:
+            assert found is None, f"{block.label} scales no cells, the paragraph says {template!r}"
+            continue
+        assert found, f"docs/reproduction.md: no {template!r} after {block.label}"
+        assert found.group(1) == want, (
+            f"the paragraph after {block.label} says {found.group(0)!r}; the block has {want}"
+        )
+
+
 _ROW_KEY = {"env", "environment"}
 """Titles of the first column: the row's env, the key rows are matched by."""
 _SUB_KEY = {"collector", "method"}
