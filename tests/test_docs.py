@@ -1590,7 +1590,7 @@ QUOTED_COUNTS = (
     QuotedCounts(
         "docs/reproduction.md",
         _Q2,
-        "(PPS ends at the goal on {}, SAC(D_DDPG) on {}; PPS has no seed",
+        "(PPS ends at the goal on {}, SAC(D_DDPG) on {})",
         "paper",
         (SeedCount(_ACRO, "PPS", _ACRO_GOAL), SeedCount(_ACRO, "SAC(D_DDPG)", _ACRO_GOAL)),
     ),
