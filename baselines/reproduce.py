@@ -51,8 +51,9 @@ The estimates (:func:`baselines.grid.estimates.estimate`) use what was measured 
 machine: SB3 collectors ~70 env steps/s (one gradient step per env step; 63.7-76.6 in the quick
 preset's 24 cells, 68.1 and 72.6 in two paper-scale cells, with set-up and evaluations, two at a
 time), offline learners ~80 updates/s at 256x256 and batch 256 (83-87 measured in paper-scale cells,
-two at a time), PPS ~4,000 steps/s, an evaluation step costs the env step plus ~0.4 ms for the
-policy, and each cell ~10 s of set-up (loading, dataset write). That machine ran one thread's
+two at a time), PPS 1,000 (the arm) to 7,000 (the car) transitions/s (the paper preset's PPS
+cells), an evaluation step costs the env step plus ~0.4 ms for the policy, and each cell ~10 s of
+set-up (loading, dataset write). That machine ran one thread's
 float32 GEMM at 158.8 GFLOP/s; on another, every estimate (the progress lines', ``--describe``'s) is
 divided by :func:`~baselines.grid.estimates.machine_speed`, the ratio of its GEMM rate to that one
 (a rough guide), and ``run.json`` records the ratio under ``machine.speed``. With ``--executor ray``

@@ -51,7 +51,18 @@ __all__ = [
 # and the cells' order.
 SB3_STEPS_PER_S = 70.0  # 37.5 until 2026-12-15: paper cells under an unrecorded load
 OFFLINE_UPDATES_PER_S = 80.0
-PPS_STEPS_PER_S = 4000.0
+PPS_STEPS_PER_S = {
+    "DoubleIntegrator": 3000.0,
+    "PlanarArm": 1000.0,
+    "Acrobot-cont": 5000.0,
+    "MountainCar-cont": 7000.0,
+}
+"""PPS collection, transitions per second, per env (other envs: the slowest of these): 10^5
+over the median recorded wall time, less :data:`CELL_SETUP_S`, of the paper preset's ten PPS
+collect cells of that env (41.9, 109.3, 30.4 and 24.0 s; 38 of the 40 ran on 2026-12-12). The
+planner steps the env for every transition, and the arm's step (RK4 with its joint stops) is
+the costliest (:data:`ENV_STEP_S`). Until 2026-12-22 one rate, 4,000, for every env, which put
+the arm's cells at a third of their time."""
 EVAL_POLICY_S = 4e-4
 ENV_STEP_S = {
     "DoubleIntegrator": 2e-4,
@@ -110,7 +121,8 @@ def _reference_cell_seconds(preset: Preset, cell: Cell) -> float:
         work = preset.offline_steps / OFFLINE_UPDATES_PER_S
         return CELL_SETUP_S + work + _n_evals(preset.offline_steps, preset.eval_every) * episode
     if cell.collector in PPS_SAMPLERS:
-        return CELL_SETUP_S + preset.collect_steps / PPS_STEPS_PER_S
+        rate = PPS_STEPS_PER_S.get(cell.env, min(PPS_STEPS_PER_S.values()))
+        return CELL_SETUP_S + preset.collect_steps / rate
     work = preset.collect_steps / SB3_STEPS_PER_S
     return CELL_SETUP_S + work + _n_evals(preset.collect_steps, preset.eval_every) * episode
 

@@ -9,6 +9,7 @@ import os
 import re
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import threading
@@ -431,6 +432,22 @@ def test_describe_and_estimates(capsys):
     assert paper.eval_episodes == 1 and paper.collector_net is None
     assert paper.offline_hidden == (256, 256) and paper.learners == ("d3rlpy-sac",)
     assert set(paper.envs) == set(ENVS)
+
+
+def test_pps_estimates_match_the_committed_paper_pps_cells_per_env():
+    """Each env's PPS collect estimate is within 25 % of its committed paper cells' median.
+
+    The planner's rate differs fivefold between the envs (the arm's step is the costliest);
+    one rate for all once put the arm's 10^5 transitions at a third of their recorded time.
+    """
+    paper, out = PRESETS["paper"], Path(reproduce.__file__).parent / "results" / "paper"
+    for env in paper.envs:
+        cells = [c for c in collect_cells(paper) if c.env == env and c.collector == "pps"]
+        recorded = [recorded_wall_s(out, c) for c in cells]
+        assert None not in recorded and len(recorded) == 10, env
+        median = statistics.median(recorded)
+        estimated = cell_seconds(paper, cells[0])
+        assert 0.8 < estimated / median < 1.25, (env, estimated, median)
 
 
 def test_estimates_divide_by_the_machine_speed(monkeypatch, capsys):
