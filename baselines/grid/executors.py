@@ -41,6 +41,7 @@ class LocalExecutor:
     """
 
     description = "local processes"
+    description_one = "local process"
 
     def __init__(self, workers: int, speed: float = 1.0, speed_given: bool = False) -> None:
         """Remember the size; the pool starts with the first cell.
@@ -155,6 +156,7 @@ class RayExecutor:
     """
 
     description = "Ray tasks"
+    description_one = "Ray task"
 
     def __init__(
         self, address: str | None, workers: int | None, speed: float | None = None

@@ -151,7 +151,8 @@ def run_cells(
     queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
     wall = schedule_seconds(list(secs.values()), executor.workers)
     say(
-        f"{title}: running {len(queue)} cells on {executor.workers} {executor.description}, "
+        f"{title}: running {len(queue)} cell{'s' * (len(queue) != 1)} on {executor.workers} "
+        f"{executor.description if executor.workers != 1 else executor.description_one}, "
         f"{minutes_text(wall)} {rates_note(speed, getattr(executor, 'speed_given', False))}"
     )
     if finished is None:
@@ -313,7 +314,8 @@ def offline_stage(
     missing = missing_datasets(preset, runnable)
     if missing:
         say(
-            f"offline: {len(missing)} datasets are not in the local Minari root; "
+            f"offline: {len(missing)} dataset{'s are' if len(missing) != 1 else ' is'} not in "
+            "the local Minari root; "
             "re-running their collect cells first (collection is deterministic on one kind of CPU)"
         )
         old = {c: read_json(collect_json_path(out, c)) for c in missing}

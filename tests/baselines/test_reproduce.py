@@ -237,7 +237,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     fresh = tmp_path / "fresh-minari"
     fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", root=fresh)
     assert fourth.returncode == 0, fourth.stderr
-    assert "1 datasets are not in the local Minari root" in fourth.stdout
+    assert "offline: 1 dataset is not in the local Minari root" in fourth.stdout
+    assert "re-collect: running 1 cell on 1 local process," in fourth.stdout
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
     fourth_run = json.loads((out / "run.json").read_text())
     assert len(fourth_run["earlier_runs"]) == 3
