@@ -1079,7 +1079,7 @@ def test_collectors_axis_runs_only_those_cells(tmp_path):
     out = tmp_path / "out"
     result = _run(out, "--collectors", "pps", "--stage", "collect", "--no-figures")
     assert result.returncode == 0, result.stderr
-    assert "running 1 cells" in result.stdout
+    assert re.search(r"^collect: running 1 cell on \d+ local process", result.stdout, re.M)
     rows, _ = _rows(out / "coverage.csv")
     assert [r["collector"] for r in rows] == ["pps"]
     assert not list(out.glob("curves/*/*.csv"))
