@@ -150,9 +150,10 @@ def run_cells(
     secs = {cell: cell_seconds(preset, cell, speed) for cell in cells}
     queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
     wall = schedule_seconds(list(secs.values()), executor.workers)
+    used = min(executor.workers, len(queue))  # no more run at once than there are cells
     say(
-        f"{title}: running {len(queue)} cell{'s' * (len(queue) != 1)} on {executor.workers} "
-        f"{executor.description if executor.workers != 1 else executor.description_one}, "
+        f"{title}: running {len(queue)} cell{'s' * (len(queue) != 1)} on {used} "
+        f"{executor.description if used != 1 else executor.description_one}, "
         f"{minutes_text(wall)} {rates_note(speed, getattr(executor, 'speed_given', False))}"
     )
     if finished is None:
@@ -316,7 +317,8 @@ def offline_stage(
         say(
             f"offline: {len(missing)} dataset{'s are' if len(missing) != 1 else ' is'} not in "
             "the local Minari root; "
-            "re-running their collect cells first (collection is deterministic on one kind of CPU)"
+            f"re-running {'their collect cells' if len(missing) != 1 else 'its collect cell'} "
+            "first (collection is deterministic on one kind of CPU)"
         )
         old = {c: read_json(collect_json_path(out, c)) for c in missing}
         sub = StageReport()

@@ -237,7 +237,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     fresh = tmp_path / "fresh-minari"
     fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", root=fresh)
     assert fourth.returncode == 0, fourth.stderr
-    assert "offline: 1 dataset is not in the local Minari root" in fourth.stdout
+    assert (
+        "offline: 1 dataset is not in the local Minari root; re-running its collect cell first"
+        in fourth.stdout
+    )
     assert "re-collect: running 1 cell on 1 local process," in fourth.stdout
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
     fourth_run = json.loads((out / "run.json").read_text())
@@ -1079,7 +1082,8 @@ def test_collectors_axis_runs_only_those_cells(tmp_path):
     out = tmp_path / "out"
     result = _run(out, "--collectors", "pps", "--stage", "collect", "--no-figures")
     assert result.returncode == 0, result.stderr
-    assert re.search(r"^collect: running 1 cell on \d+ local process", result.stdout, re.M)
+    # one cell runs on one process, however many workers the machine's CPU count gives
+    assert re.search(r"^collect: running 1 cell on 1 local process, ", result.stdout, re.M)
     rows, _ = _rows(out / "coverage.csv")
     assert [r["collector"] for r in rows] == ["pps"]
     assert not list(out.glob("curves/*/*.csv"))
