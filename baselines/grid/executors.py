@@ -42,6 +42,7 @@ class LocalExecutor:
 
     description = "local processes"
     description_one = "local process"
+    local = True  # its cells run on this machine (the stage line's own-host estimate)
 
     def __init__(self, workers: int, speed: float = 1.0, speed_given: bool = False) -> None:
         """Remember the size; the pool starts with the first cell.
@@ -157,6 +158,7 @@ class RayExecutor:
 
     description = "Ray tasks"
     description_one = "Ray task"
+    local = False  # a cluster's nodes need not be machines like this one
 
     def __init__(
         self, address: str | None, workers: int | None, speed: float | None = None

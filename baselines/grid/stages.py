@@ -29,7 +29,12 @@ from baselines.grid.cells import (
     offline_cells,
     progress_path,
 )
-from baselines.grid.estimates import cell_seconds, rates_note, schedule_seconds
+from baselines.grid.estimates import (
+    cell_seconds,
+    host_paced_seconds,
+    rates_note,
+    schedule_seconds,
+)
 from baselines.grid.presets import PROG, Preset
 from baselines.grid.workers import missing_datasets
 
@@ -131,6 +136,9 @@ def run_cells(
 ) -> dict[Cell, dict[str, Any]]:
     """Run ``cells`` longest first, at most ``executor.workers`` at a time.
 
+    A first line says how many and their estimated wall time (:func:`cell_seconds` at the
+    executor's speed), and, on a local executor, at the pace this kind of machine kept where
+    every cell has finished cells of its kind and env from one (:func:`host_paced_seconds`).
     Failures are printed in one line each and recorded in ``report``; the other cells go on. Each
     cell is locked while it runs (:func:`try_cell_lock`): one that another invocation holds is not
     run here (``report.busy``), and one that ``finished`` says is done once its lock is taken
@@ -151,10 +159,19 @@ def run_cells(
     queue = sorted(cells, key=lambda c: -secs[c])  # stable: grid order
     wall = schedule_seconds(list(secs.values()), executor.workers)
     used = min(executor.workers, len(queue))  # no more run at once than there are cells
+    here = ""  # the GEMM ratio holds loosely: cells this machine ran give a second estimate
+    if getattr(executor, "local", False) and (paced := host_paced_seconds(preset, out, queue)):
+        seconds, n = paced
+        here = (
+            f"; {minutes_text(schedule_seconds(seconds, executor.workers))} at the pace of the "
+            f"{n} finished cell{'s' * (n != 1)} of {'their' if len(queue) != 1 else 'its'} "
+            "kind and env that ran on a machine like this one"
+        )
     say(
         f"{title}: running {len(queue)} cell{'s' * (len(queue) != 1)} on {used} "
         f"{executor.description if used != 1 else executor.description_one}, "
         f"{minutes_text(wall)} {rates_note(speed, getattr(executor, 'speed_given', False))}"
+        f"{here}"
     )
     if finished is None:
         finished = functools.partial(is_finished, out)

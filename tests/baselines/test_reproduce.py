@@ -39,6 +39,7 @@ from baselines.grid.estimates import (
     cell_seconds,
     describe_progress,
     estimate,
+    host_paced_seconds,
     machine_speed,
     measured_paces,
     recorded_host,
@@ -241,7 +242,15 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
         "offline: 1 dataset is not in the local Minari root; re-running its collect cell first"
         in fourth.stdout
     )
-    assert "re-collect: running 1 cell on 1 local process," in fourth.stdout
+    # its record is now another machine's: no estimate at this host's pace for it; the
+    # offline cell gets one from the two offline cells the first run made here
+    assert re.search(r"^re-collect: running 1 cell on 1 local process, [^;]*$", fourth.stdout, re.M)
+    assert re.search(
+        r"^offline: running 1 cell on 1 local process, .*; .* at the pace of the 2 finished "
+        "cells of its kind and env that ran on a machine like this one$",
+        fourth.stdout,
+        re.M,
+    )
     assert "[re-collect 1/1] collect DoubleIntegrator/pps-s0 done" in fourth.stdout
     fourth_run = json.loads((out / "run.json").read_text())
     assert len(fourth_run["earlier_runs"]) == 3
@@ -759,6 +768,16 @@ def test_describe_progress_on_this_host(tmp_path, monkeypatch):
     for host in ({**here, "cpu_count": 4}, None):
         text = describe_progress(preset, out, "all", 2, host=host or {"cpu_model": "elsewhere"})
         assert "at the pace" in text and "on this host" not in text
+
+    # a run's stage line: each cell at this host's median of its kind and env, or nothing
+    todo = [pps2, *off[2:3]]
+    assert host_paced_seconds(preset, out, todo, here) == (
+        [pytest.approx(3 * ref[pps2]), pytest.approx(1.2 * ref[off[2]])],
+        2,
+    )
+    assert host_paced_seconds(preset, out, [pps2], other) == ([pytest.approx(5 * ref[pps2])], 1)
+    assert host_paced_seconds(preset, out, [pps2, sac1], here) is None  # no SAC collect here
+    assert host_paced_seconds(preset, out, [arm], here) is None  # the arm's had no host
 
 
 class _FakeExecutor:
