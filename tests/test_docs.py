@@ -980,12 +980,13 @@ QUOTED_MEDIANS = (
         tuple(Final(_CAR, "PPS", seed) for seed in range(6)),
     ),
     _q2_returns(
-        "on the PPS data ends at {}, {}, {}, {}, {} and {} (seeds 0-5), online SAC at {}, {}, {},"
+        "on the PPS data ends at {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-7), online SAC at {},"
+        " {}, {},"
         " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {} and"
         " {} (seeds 1-5 and 7-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
         " the goal, at {}.",
         (
-            *(Final(_ARM, "PPS", seed) for seed in range(6)),
+            *(Final(_ARM, "PPS", seed) for seed in range(8)),
             *(Final(_ARM, "SAC", seed) for seed in range(10)),
             *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8, 9)),
             Final(_ARM, "SAC(D_DDPG)", 7),
@@ -1016,10 +1017,11 @@ QUOTED_MEDIANS = (
         (Past(_ARM, "SAC(D_SAC)", 1, first=True), Past(_ARM, "SAC(D_SAC)", 1)),
     ),
     _q2_returns(
-        "first at {}, {}, {} and {} updates (in {}, {}, {} and {} of 41 evaluations;",
+        "first at {}, {}, {}, {}, {} and {} updates (in {}, {}, {}, {}, {} and {} of 41"
+        " evaluations;",
         (
-            *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3, 5)),
-            *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3, 5)),
+            *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3, 5, 6, 7)),
+            *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3, 5, 6, 7)),
         ),
     ),
     _q2_returns(
