@@ -210,26 +210,28 @@ def measured_paces(
 
 def host_paced_seconds(
     preset: Preset, out: Path, cells: Sequence[Cell], host: Mapping[str, Any] | None = None
-) -> tuple[list[float], int] | None:
+) -> tuple[list[float | None], int]:
     """Each of ``cells``' time at the pace this kind of machine kept on cells like it.
 
     For each cell, the median :func:`measured_paces` of the finished cells in ``out`` of its
     kind and env that ran on ``host`` (:func:`~pps_explore.provenance.host_info`'s record;
-    this machine if ``None``) times its estimate at the reference rates, in ``cells``' order,
-    and how many finished cells those medians rest on; ``None`` where one of ``cells`` has no
-    such finished cell (the GEMM-scaled estimate is then all a run can say). A run's stage
-    line adds it beside that estimate, which stays the one ``run.json``'s ``estimated_s``
-    and each cell's measured/estimated use.
+    this machine if ``None``) times its estimate at the reference rates, in ``cells``' order
+    (``None`` where no such cell finished: the GEMM-scaled estimate is then all a run can
+    say), and how many finished cells those medians rest on. A run's stage line adds it
+    where every cell has one, and each cell's start line where it has one, beside that
+    estimate, which stays the one ``run.json``'s ``estimated_s`` and each cell's
+    measured/estimated use.
     """
     own = _paces(_timed_cells(preset, out), host_info() if host is None else dict(host))
-    seconds: list[float] = []
+    seconds: list[float | None] = []
     keys: set[tuple[str, str]] = set()
     for cell in cells:
         key = (_kind(cell), cell.env)
-        if key not in own:
-            return None
-        keys.add(key)
-        seconds.append(statistics.median(own[key]) * _reference_cell_seconds(preset, cell))
+        if key in own:
+            keys.add(key)
+            seconds.append(statistics.median(own[key]) * _reference_cell_seconds(preset, cell))
+        else:
+            seconds.append(None)
     return seconds, sum(len(own[key]) for key in keys)
 
 

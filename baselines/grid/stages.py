@@ -138,7 +138,8 @@ def run_cells(
 
     A first line says how many and their estimated wall time (:func:`cell_seconds` at the
     executor's speed), and, on a local executor, at the pace this kind of machine kept where
-    every cell has finished cells of its kind and env from one (:func:`host_paced_seconds`).
+    every cell has finished cells of its kind and env from one (:func:`host_paced_seconds`);
+    each cell's start line likewise, where its kind and env have some.
     Failures are printed in one line each and recorded in ``report``; the other cells go on. Each
     cell is locked while it runs (:func:`try_cell_lock`): one that another invocation holds is not
     run here (``report.busy``), and one that ``finished`` says is done once its lock is taken
@@ -160,13 +161,18 @@ def run_cells(
     wall = schedule_seconds(list(secs.values()), executor.workers)
     used = min(executor.workers, len(queue))  # no more run at once than there are cells
     here = ""  # the GEMM ratio holds loosely: cells this machine ran give a second estimate
-    if getattr(executor, "local", False) and (paced := host_paced_seconds(preset, out, queue)):
-        seconds, n = paced
-        here = (
-            f"; {minutes_text(schedule_seconds(seconds, executor.workers))} at the pace of the "
-            f"{n} finished cell{'s' * (n != 1)} of {'their' if len(queue) != 1 else 'its'} "
-            "kind and env that ran on a machine like this one"
-        )
+    own: dict[Cell, float | None] = dict.fromkeys(queue)
+    if getattr(executor, "local", False):
+        seconds, n = host_paced_seconds(preset, out, queue)
+        own = dict(zip(queue, seconds, strict=True))
+        known = [s for s in seconds if s is not None]
+        if len(known) == len(seconds):
+            here = (
+                f"; {minutes_text(schedule_seconds(known, executor.workers))} at the pace of "
+                f"the {n} finished cell{'s' * (n != 1)} of "
+                f"{'their' if len(queue) != 1 else 'its'} kind and env that ran on a machine "
+                "like this one"
+            )
     say(
         f"{title}: running {len(queue)} cell{'s' * (len(queue) != 1)} on {used} "
         f"{executor.description if used != 1 else executor.description_one}, "
@@ -193,7 +199,9 @@ def run_cells(
                 progress_path(out, cell).unlink(missing_ok=True)  # from a killed run
                 running[executor.submit(preset, cell, out)] = cell
                 started[cell] = time.monotonic()
-                say(f"[{title}] started {cell.label} ({minutes_text(secs[cell])})")
+                mine = own.get(cell)
+                pace = "" if mine is None else f"; {minutes_text(mine)} at this machine's pace"
+                say(f"[{title}] started {cell.label} ({minutes_text(secs[cell])}{pace})")
             if not running:
                 continue
             if time.monotonic() >= next_report:

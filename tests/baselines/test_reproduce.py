@@ -245,9 +245,16 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     # its record is now another machine's: no estimate at this host's pace for it; the
     # offline cell gets one from the two offline cells the first run made here
     assert re.search(r"^re-collect: running 1 cell on 1 local process, [^;]*$", fourth.stdout, re.M)
+    assert "[re-collect] started collect DoubleIntegrator/pps-s0 (<1 min)\n" in fourth.stdout
     assert re.search(
         r"^offline: running 1 cell on 1 local process, .*; .* at the pace of the 2 finished "
         "cells of its kind and env that ran on a machine like this one$",
+        fourth.stdout,
+        re.M,
+    )
+    assert re.search(
+        r"^\[offline\] started offline DoubleIntegrator/pps-s0--d3rlpy-sac \([^;]+; [^;]+ at this "
+        r"machine's pace\)$",
         fourth.stdout,
         re.M,
     )
@@ -776,8 +783,11 @@ def test_describe_progress_on_this_host(tmp_path, monkeypatch):
         2,
     )
     assert host_paced_seconds(preset, out, [pps2], other) == ([pytest.approx(5 * ref[pps2])], 1)
-    assert host_paced_seconds(preset, out, [pps2, sac1], here) is None  # no SAC collect here
-    assert host_paced_seconds(preset, out, [arm], here) is None  # the arm's had no host
+    # no SAC collect cell ran here; the arm's PPS one recorded no host
+    assert host_paced_seconds(preset, out, [pps2, sac1, arm], here) == (
+        [pytest.approx(3 * ref[pps2]), None, None],
+        1,
+    )
 
 
 class _FakeExecutor:
