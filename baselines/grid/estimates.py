@@ -223,16 +223,16 @@ def host_paced_seconds(
     measured/estimated use.
     """
     own = _paces(_timed_cells(preset, out), host_info() if host is None else dict(host))
-    seconds: list[float | None] = []
-    keys: set[tuple[str, str]] = set()
-    for cell in cells:
-        key = (_kind(cell), cell.env)
-        if key in own:
-            keys.add(key)
-            seconds.append(statistics.median(own[key]) * _reference_cell_seconds(preset, cell))
-        else:
-            seconds.append(None)
-    return seconds, sum(len(own[key]) for key in keys)
+    keys = {(_kind(cell), cell.env) for cell in cells} & own.keys()
+    return [_own_seconds(preset, cell, own) for cell in cells], sum(len(own[k]) for k in keys)
+
+
+def _own_seconds(
+    preset: Preset, cell: Cell, own: dict[tuple[str, str], list[float]]
+) -> float | None:
+    """``cell``'s estimate at the median of ``own``'s paces of its kind and env, or None."""
+    mine = own.get((_kind(cell), cell.env))
+    return statistics.median(mine) * _reference_cell_seconds(preset, cell) if mine else None
 
 
 def _paced_seconds(
@@ -434,9 +434,9 @@ def describe_progress(
         paced_wall_s += schedule_seconds(paced_s, workers)
         own_s = []
         for cell, secs, p in zip(todo, paced_s, paced, strict=True):
-            mine = own.get((_kind(cell), cell.env))
-            if mine:
-                own_s.append(statistics.median(mine) * _reference_cell_seconds(preset, cell))
+            mine = _own_seconds(preset, cell, own)
+            if mine is not None:
+                own_s.append(mine)
             else:
                 borrowed += p is not None
                 own_s.append(secs if p is None else relative * secs)

@@ -161,7 +161,7 @@ def run_cells(
     wall = schedule_seconds(list(secs.values()), executor.workers)
     used = min(executor.workers, len(queue))  # no more run at once than there are cells
     here = ""  # the GEMM ratio holds loosely: cells this machine ran give a second estimate
-    own: dict[Cell, float | None] = dict.fromkeys(queue)
+    own: dict[Cell, float | None] = {}  # each cell's own-pace estimate, for its start line
     if getattr(executor, "local", False):
         seconds, n = host_paced_seconds(preset, out, queue)
         own = dict(zip(queue, seconds, strict=True))
