@@ -980,13 +980,14 @@ QUOTED_MEDIANS = (
         tuple(Final(_CAR, "PPS", seed) for seed in range(6)),
     ),
     _q2_returns(
-        "on the PPS data ends at {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-7), online SAC at {},"
+        "on the PPS data ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-9), online SAC"
+        " at {},"
         " {}, {},"
         " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {} and"
         " {} (seeds 1-5 and 7-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
         " the goal, at {}.",
         (
-            *(Final(_ARM, "PPS", seed) for seed in range(8)),
+            *(Final(_ARM, "PPS", seed) for seed in range(10)),
             *(Final(_ARM, "SAC", seed) for seed in range(10)),
             *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8, 9)),
             Final(_ARM, "SAC(D_DDPG)", 7),
@@ -1017,11 +1018,11 @@ QUOTED_MEDIANS = (
         (Past(_ARM, "SAC(D_SAC)", 1, first=True), Past(_ARM, "SAC(D_SAC)", 1)),
     ),
     _q2_returns(
-        "first at {}, {}, {}, {}, {} and {} updates (in {}, {}, {}, {}, {} and {} of 41"
-        " evaluations;",
+        "first at {}, {}, {}, {}, {}, {}, {} and {} updates (in {}, {}, {}, {}, {}, {}, {} and {}"
+        " of 41 evaluations;",
         (
-            *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3, 5, 6, 7)),
-            *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3, 5, 6, 7)),
+            *(Past(_ARM, "PPS", seed, first=True) for seed in (0, 1, 3, 5, 6, 7, 8, 9)),
+            *(Past(_ARM, "PPS", seed) for seed in (0, 1, 3, 5, 6, 7, 8, 9)),
         ),
     ),
     _q2_returns(
@@ -1361,17 +1362,20 @@ def seeds_text(by_env: dict[str, list[int]]) -> str:
 
     ``{DI: [0, 1], ARM: [0, 1], ACRO: [0, 1, 2]}`` gives ``0-1 (0-2 on the Acrobot)``.
     Envs (in the table's row order) that share a list are named together; the list most
-    envs share (the first such, at a tie) is the one said first. When that list is empty,
-    only the envs with seeds are said: ``9 on the Acrobot``, not ``none (9 on the
-    Acrobot)``.
+    envs share (the first such, at a tie) is the one said first. When an env has no
+    seeds, only the envs with seeds are said, each list with its envs: ``9 on the
+    Acrobot``, not ``none (9 on the Acrobot)``, and ``6-9 on the double integrator and
+    the car``, not ``6-9 (none on the arm and the Acrobot)``.
     """
     groups: dict[str, list[str]] = {}
     for env, seeds in by_env.items():
         groups.setdefault(seed_ranges(seeds), []).append(ENV_PROSE.get(env, env))
     main = max(groups, key=lambda text: len(groups[text]))
     others = [f"{text} on {_and(envs)}" for text, envs in groups.items() if text != main]
-    if main == "none" and others:
-        return "; ".join(others)
+    if "none" in groups and len(groups) > 1:
+        return "; ".join(
+            f"{text} on {_and(envs)}" for text, envs in groups.items() if text != "none"
+        )
     return main + (f" ({'; '.join(others)})" if others else "")
 
 
@@ -1464,7 +1468,10 @@ def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
     assert seeds_text(four) == "0-1 (0-2 on the Acrobot and the car)"  # a tie: the first
     assert seeds_text({**four, _ARM: [0, 1, 2]}) == "0-2 (0-1 on the double integrator)"
     assert seeds_text({_DI: [1], _ARM: [], _ACRO: [1], _CAR: [5, 6]}) == (
-        "1 (none on the arm; 5-6 on the car)"
+        "1 on the double integrator and the Acrobot; 5-6 on the car"
+    )
+    assert seeds_text({_DI: [6, 7, 8, 9], _ARM: [], _ACRO: [], _CAR: [6, 7, 8, 9]}) == (
+        "6-9 on the double integrator and the car"
     )
     assert seeds_text(dict.fromkeys(four, [0, 1, 2])) == "0-2"
     assert seeds_text({_DI: [], _ARM: [], _ACRO: [9], _CAR: []}) == "9 on the Acrobot"
