@@ -774,7 +774,11 @@ QUOTED_MEDIANS = (
         _pair(_ACRO, "DDPG"),
     ),
     _q2_returns(
-        "against online SAC (P {}, p {}) and SAC(D_SAC) (P {}, p {}) these seeds show",
+        "it is ahead of online SAC (P {}, p {}, not corrected for the table's sixteen"
+        " comparisons; p was 0.073 at six PPS seeds), whose seeds end at the near goal on five"
+        " of ten and at 292.8 to 310.0 on the other five (PPS's eight at 298.7 to 310.5), but"
+        " against SAC(D_SAC) (P {}, p {}) these"
+        " seeds show",
         (*_pair(_DI, "SAC"), *_pair(_DI, "SAC(D_SAC)")),
     ),
     _q2_returns(
@@ -926,8 +930,8 @@ QUOTED_MEDIANS = (
         ((_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "It ends at {}, {}, {}, {}, {} and {}. The paper saw the same dip",
-        tuple(Final(_DI, "PPS", seed) for seed in range(6)),
+        "It ends at {}, {}, {}, {}, {}, {}, {} and {}. The paper saw the same dip",
+        tuple(Final(_DI, "PPS", seed) for seed in range(8)),
     ),
     _q2_returns(
         "at {}, level with SAC on the PPS data; SAC trained on the seed-1 DDPG dataset, the"
@@ -939,7 +943,7 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 3), Final(_DI, "SAC(D_SAC)", 3)),
     ),
     _q2_returns(
-        "on (37 of 41) and ends at {}, above every PPS seed but seed 0; SAC on the saturated"
+        "on (37 of 41) and ends at {}, above every PPS seed but seeds 0 and 7; SAC on the saturated"
         " DDPG dataset (32 rewards above 1) never gets above 35 and ends at {}.",
         (Final(_DI, "SAC(D_SAC)", 4), Final(_DI, "SAC(D_DDPG)", 4)),
     ),
@@ -948,7 +952,7 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 8),),
     ),
     _q2_returns(
-        "115,000, and ends at {}, above every PPS seed but seed 0. So SAC(D_SAC), at {} by"
+        "115,000, and ends at {}, above every PPS seed but seeds 0 and 7. So SAC(D_SAC), at {} by"
         " the median of its four seeds, is the double integrator's best median, {} above"
         " PPS's",
         (
@@ -994,11 +998,11 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "stays there: above 200 in {}, {}, {}, {}, {} and {} of its 41 evaluations, from {},"
-        " {}, {}, {}, {} and {} updates on.",
+        "stays there: above 200 in {}, {}, {}, {}, {}, {}, {} and {} of its 41 evaluations,"
+        " from {}, {}, {}, {}, {}, {}, {} and {} updates on.",
         (
-            *(Past(_DI, "PPS", seed) for seed in range(6)),
-            *(Past(_DI, "PPS", seed, first=True) for seed in range(6)),
+            *(Past(_DI, "PPS", seed) for seed in range(8)),
+            *(Past(_DI, "PPS", seed, first=True) for seed in range(8)),
         ),
     ),
     _q2_returns(
