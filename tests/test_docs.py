@@ -648,8 +648,9 @@ class QuotedMedians:
     number one entry of ``cells`` names in ``results/<results>/<table>``: for a
     ``(row, column)`` pair, the median (the leading number) of that cell of the summary
     table; for a :class:`Gap`, the difference of two such medians; for a :class:`Final`,
-    one seed's value in the "By seed" table; for a :class:`Past`, one seed's count (or
-    first step) in the table of evaluations past the reward threshold. The phrase must
+    one seed's value in the "By seed" table; for a :class:`Extreme`, the lowest or highest
+    of a row's values there; for a :class:`Past`, one seed's count (or first step) in the
+    table of evaluations past the reward threshold. The phrase must
     appear in the section under ``heading``, line breaks and spaces in it counting as any
     whitespace, so that
     a grid run that moves a number fails until the prose says the new one (which
@@ -661,7 +662,7 @@ class QuotedMedians:
     template: str
     results: str
     table: str
-    cells: tuple[tuple[str, str] | Gap | Final | Past | Improvement, ...]
+    cells: tuple[tuple[str, str] | Gap | Final | Extreme | Past | Improvement, ...]
 
 
 @dataclass(frozen=True)
@@ -684,6 +685,19 @@ class Final:
     env: str
     method: str
     seed: int
+
+
+@dataclass(frozen=True)
+class Extreme:
+    """The lowest (or, with ``highest``, the highest) seed's value in a "By seed" row.
+
+    Over the seeds that have run (``-`` cells left out): ``298.7`` of PPS's ``298.7 to
+    310.5`` on the double integrator.
+    """
+
+    env: str
+    method: str
+    highest: bool = False
 
 
 @dataclass(frozen=True)
@@ -721,7 +735,7 @@ _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot",
 
 
 def _q2_returns(
-    template: str, cells: tuple[tuple[str, str] | Gap | Final | Past | Improvement, ...]
+    template: str, cells: tuple[tuple[str, str] | Gap | Final | Extreme | Past | Improvement, ...]
 ) -> QuotedMedians:
     """A phrase of docs/reproduction.md's Q2 section quoting the paper preset's returns.md."""
     return QuotedMedians("docs/reproduction.md", _Q2, template, "paper", "returns.md", cells)
@@ -776,10 +790,16 @@ QUOTED_MEDIANS = (
     _q2_returns(
         "it is ahead of online SAC (P {}, p {}, not corrected for the table's sixteen"
         " comparisons; p was 0.073 at six PPS seeds), whose seeds end at the near goal on five"
-        " of ten and at 292.8 to 310.0 on the other five (PPS's eight at 298.7 to 310.5), but"
-        " against SAC(D_SAC) (P {}, p {}) these"
-        " seeds show",
-        (*_pair(_DI, "SAC"), *_pair(_DI, "SAC(D_SAC)")),
+        " of ten and at {} to {} on the other five (PPS's eight at {} to {}), but against"
+        " SAC(D_SAC) (P {}, p {}) these seeds show",
+        (
+            *_pair(_DI, "SAC"),
+            Final(_DI, "SAC", 7),
+            Final(_DI, "SAC", 1),
+            Extreme(_DI, "PPS"),
+            Extreme(_DI, "PPS", highest=True),
+            *_pair(_DI, "SAC(D_SAC)"),
+        ),
     ),
     _q2_returns(
         "On the arm it is ahead of online DDPG (P {}, p {}) and SAC(D_DDPG) (P {}, p {}) and"
@@ -1158,6 +1178,11 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
                 f"{rel(source)}: {cell.env} / {cell.method} has no seed {cell.seed}"
             )
             texts.append(value)
+        elif isinstance(cell, Extreme):
+            row = seeds[(cell.env, cell.method)]
+            values = [v for k, v in row.items() if k.isdigit() and re.fullmatch(_NUMBER_TEXT, v)]
+            assert values, f"{rel(source)}: {cell.env} / {cell.method} has no seed's value"
+            texts.append((max if cell.highest else min)(values, key=Decimal))
         elif isinstance(cell, Past):
             assert past, f"{rel(source)} has no 'Past the reward threshold' table"
             m = _PAST_CELL.fullmatch(past[(cell.env, cell.method)][str(cell.seed)])
