@@ -1399,12 +1399,14 @@ def seeds_text(by_env: dict[str, list[int]]) -> str:
     groups: dict[str, list[str]] = {}
     for env, seeds in by_env.items():
         groups.setdefault(seed_ranges(seeds), []).append(ENV_PROSE.get(env, env))
-    main = max(groups, key=lambda text: len(groups[text]))
-    others = [f"{text} on {_and(envs)}" for text, envs in groups.items() if text != main]
+
+    def on_envs(text: str) -> str:
+        return f"{text} on {_and(groups[text])}"
+
     if "none" in groups and len(groups) > 1:
-        return "; ".join(
-            f"{text} on {_and(envs)}" for text, envs in groups.items() if text != "none"
-        )
+        return "; ".join(on_envs(text) for text in groups if text != "none")
+    main = max(groups, key=lambda text: len(groups[text]))
+    others = [on_envs(text) for text in groups if text != main]
     return main + (f" ({'; '.join(others)})" if others else "")
 
 
