@@ -1000,8 +1000,8 @@ QUOTED_MEDIANS = (
         (Final(_DI, "PPS", 3), Final(_DI, "SAC(D_SAC)", 3), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
     ),
     _q2_returns(
-        "80,000; final {}, {}, {}, {}, {} and {})",
-        tuple(Final(_CAR, "PPS", seed) for seed in range(6)),
+        "80,000; final {}, {}, {}, {}, {}, {}, {} and {})",
+        tuple(Final(_CAR, "PPS", seed) for seed in range(8)),
     ),
     _q2_returns(
         "on the PPS data ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-9), online SAC"
