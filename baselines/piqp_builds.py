@@ -10,15 +10,14 @@ made::
 
     .venv/bin/python -m baselines.piqp_builds --env Acrobot-cont --steps 2e4
 
-One line per build: the module PIQP loaded, the episode count, the coverage and a hash
-of the dataset's observations and actions; then whether the builds made the same
+One line per build: the module PIQP loaded, the episode count, the coverage and the
+dataset's :func:`~pps_explore.data.dataset_digest`; then whether the builds made the same
 dataset. Everything else (the CPU, JAX's compiled code, the packages) is the same in
 every run, so a difference is the build's.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess
@@ -26,21 +25,14 @@ import sys
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, parse_count
 from pps_explore.envs import resolve_env_id
 from pps_explore.provenance import cpu_info
 
-__all__ = ["BUILDS", "BuildRun", "dataset_digest", "loadable_builds", "main", "run_build"]
+__all__ = ["BUILDS", "BuildRun", "loadable_builds", "main", "run_build"]
 
 PROG = "python -m baselines.piqp_builds"
-
-_REPO = Path(__file__).resolve().parent.parent
-"""The checkout whose ``baselines`` and ``pps_explore`` the child processes import."""
 
 BUILDS = ("avx512", "avx2", "generic")
 """PIQP's builds, in the order ``import piqp`` tries them."""
@@ -59,17 +51,16 @@ flags.avx2 = build in ("avx512", "avx2")
 sys.modules["piqp.instruction_set"] = flags
 import gymnasium as gym
 import piqp
-from baselines.piqp_builds import dataset_digest
 from pps_explore import PlannerExplorer
+from pps_explore.data import dataset_digest
 from pps_explore.planning.config import default_config
 explorer = PlannerExplorer(gym.make(env_id), default_config(env_id, seed=seed))
 dataset = explorer.collect(steps, dataset_id="piqp-builds/check-v0")
-episodes, digest = dataset_digest(dataset)
 print(json.dumps({
     "module": piqp.__name__,
-    "episodes": episodes,
+    "episodes": dataset.total_episodes,
     "coverage": explorer.last_coverage,
-    "sha256": digest,
+    "sha256": dataset_digest(dataset),
 }))
 """
 
@@ -86,7 +77,7 @@ class BuildRun:
     coverage: float
     """Percent of state-space bins reached."""
     sha256: str
-    """Of the dataset's observations and actions, episode by episode."""
+    """The dataset's :func:`~pps_explore.data.dataset_digest`."""
 
     def line(self, native: str) -> str:
         """The build's line of the report (``native``: the build this CPU loads itself)."""
@@ -95,20 +86,6 @@ class BuildRun:
             f"{self.build:8s} {self.module}: {self.episodes:,} episodes, coverage "
             f"{self.coverage:.2f} %, sha256 {self.sha256[:16]}{mark}"
         )
-
-
-def dataset_digest(dataset: Any) -> tuple[int, str]:
-    """A Minari dataset's episode count and the SHA-256 of its observations and actions.
-
-    Episode by episode, each array's bytes in C order: equal digests, equal arrays.
-    """
-    digest = hashlib.sha256()
-    episodes = 0
-    for episode in dataset.iterate_episodes():
-        episodes += 1
-        digest.update(np.ascontiguousarray(episode.observations).tobytes())
-        digest.update(np.ascontiguousarray(episode.actions).tobytes())
-    return episodes, digest.hexdigest()
 
 
 def loadable_builds(flags: Sequence[str] | None = None) -> list[str]:
@@ -133,7 +110,6 @@ def run_build(build: str, env_id: str, steps: int, seed: int) -> BuildRun:
             capture_output=True,
             text=True,
             env=env,
-            cwd=_REPO,
             check=False,
         )
     if done.returncode != 0:

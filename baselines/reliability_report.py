@@ -160,14 +160,9 @@ def bad_input_rows() -> list[dict]:
 
 def _digest(root: Path, dataset_id: str) -> str:
     code = (
-        "import hashlib, minari, numpy as np\n"
-        "h = hashlib.sha256()\n"
-        f"ds = minari.load_dataset({dataset_id!r})\n"
-        "for ep in ds.iterate_episodes():\n"
-        "    for a in (ep.observations, ep.actions, ep.rewards, ep.terminations,"
-        " ep.truncations, ep.infos['state']):\n"
-        "        h.update(np.ascontiguousarray(a).tobytes())\n"
-        "print(h.hexdigest())\n"
+        "import minari\n"
+        "from pps_explore.data import dataset_digest\n"
+        f"print(dataset_digest(minari.load_dataset({dataset_id!r})))\n"
     )
     env = {**os.environ, "MINARI_DATASETS_PATH": str(root)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)

@@ -7,13 +7,9 @@ from pps_explore import PlannerExplorer, default_config
 from tests.helpers import run_cli, run_python
 
 HASH = """
-import hashlib, minari, numpy as np
-h = hashlib.sha256()
-for ep in minari.load_dataset({id!r}).iterate_episodes():
-    for a in (ep.observations, ep.actions, ep.rewards, ep.terminations, ep.truncations,
-              ep.infos["state"]):
-        h.update(np.ascontiguousarray(a).tobytes())
-print(h.hexdigest())
+import minari
+from pps_explore.data import dataset_digest
+print(dataset_digest(minari.load_dataset({id!r})))
 """
 
 

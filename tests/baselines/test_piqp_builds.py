@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
-from baselines.piqp_builds import dataset_digest, loadable_builds, main, run_build
+from baselines.piqp_builds import loadable_builds, main, run_build
 from pps_explore import PlannerExplorer
+from pps_explore.data import dataset_digest
 from pps_explore.planning.config import default_config
 from pps_explore.provenance import piqp_build
 from tests.helpers import run_module
@@ -26,32 +25,11 @@ def test_loadable_builds_follow_the_cpu_flags() -> None:
     assert loadable_builds()[0] == piqp_build()  # the first is the one this CPU loads
 
 
-class _Episodes:
-    """Stands in for a Minari dataset: ``iterate_episodes`` over given arrays."""
-
-    def __init__(self, *episodes: tuple[np.ndarray, np.ndarray]) -> None:
-        self.episodes = [SimpleNamespace(observations=o, actions=a) for o, a in episodes]
-
-    def iterate_episodes(self):
-        return iter(self.episodes)
-
-
-def test_the_digest_sees_every_observation_and_action() -> None:
-    obs, act = np.zeros((3, 2)), np.zeros((2, 1))
-    changed_obs, changed_act = obs.copy(), act.copy()
-    changed_obs[2, 1], changed_act[1, 0] = 1e-12, 1e-12
-    base = dataset_digest(_Episodes((obs, act), (obs, act)))
-    assert base[0] == 2
-    assert dataset_digest(_Episodes((obs, act), (obs, act))) == base
-    assert dataset_digest(_Episodes((obs, act), (changed_obs, act)))[1] != base[1]
-    assert dataset_digest(_Episodes((obs, act), (obs, changed_act)))[1] != base[1]
-    assert dataset_digest(_Episodes((obs, act)))[1] != base[1]
-
-
 def test_the_native_run_makes_the_dataset_this_process_makes() -> None:
     """The child's build, episodes and digest against a collection done here."""
     explorer = PlannerExplorer(gym.make(ENV_ID), default_config(ENV_ID, seed=3))
-    episodes, digest = dataset_digest(explorer.collect(STEPS, dataset_id="here/check-v0"))
+    dataset = explorer.collect(STEPS, dataset_id="here/check-v0")
+    episodes, digest = dataset.total_episodes, dataset_digest(dataset)
     native = run_build(piqp_build(), ENV_ID, STEPS, 3)
     suffix = "" if piqp_build() == "generic" else f"_{piqp_build()}"
     assert native.module == f"piqp.piqp_python{suffix}"

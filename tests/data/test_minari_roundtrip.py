@@ -1,6 +1,5 @@
 """PPS datasets through Minari (in a fresh process) and through both converters."""
 
-import hashlib
 import json
 import textwrap
 
@@ -9,6 +8,7 @@ import minari
 import numpy as np
 import pytest
 
+from pps_explore.data import dataset_digest
 from pps_explore.data.converters import to_d3rlpy_buffer, to_d4rl_dict
 from pps_explore.explorer import PlannerExplorer
 from pps_explore.metrics import coverage
@@ -35,21 +35,6 @@ def collected(tmp_path_factory):
 def root(collected, monkeypatch):
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(collected[0]))
     return collected[0]
-
-
-def _hash(dataset) -> str:
-    h = hashlib.sha256()
-    for ep in dataset.iterate_episodes():
-        for arr in (
-            ep.observations,
-            ep.actions,
-            ep.rewards,
-            ep.terminations,
-            ep.truncations,
-            ep.infos["state"],
-        ):
-            h.update(np.ascontiguousarray(arr).tobytes())
-    return h.hexdigest()
 
 
 def test_episodes_follow_the_mapping(collected, root) -> None:
@@ -127,8 +112,8 @@ def test_same_seed_same_dataset(collected, root) -> None:
     other = PlannerExplorer(gym.make(ENV_ID), default_config(ENV_ID, seed=2)).collect(
         STEPS, "test/mountaincar/other-v0"
     )
-    assert _hash(again) == _hash(dataset)
-    assert _hash(other) != _hash(dataset)
+    assert dataset_digest(again) == dataset_digest(dataset)
+    assert dataset_digest(other) != dataset_digest(dataset)
 
 
 def test_existing_id_refused_before_exploring_and_overwrite(collected, root) -> None:
