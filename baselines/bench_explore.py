@@ -19,11 +19,12 @@ import platform
 import shutil
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 import warnings
 from pathlib import Path
+
+from baselines.cli_common import console_script
 
 
 def raw_env_steps_per_s(env_name: str, steps: int = 20_000) -> float:
@@ -65,7 +66,7 @@ def explore_seconds(env_name: str, steps: int, seed: int = 0) -> tuple[float, in
 def cli_seconds(env_name: str, steps: str, seed: int) -> float:
     """Wall time of the CLI in a subprocess, dataset written into a fresh Minari root."""
     root = tempfile.mkdtemp(prefix="pps-speed-")
-    exe = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
+    exe = console_script()
     start = time.perf_counter()
     subprocess.run(
         [exe, "--env", env_name, "--steps", steps, "--seed", str(seed), "--no-progress"],

@@ -6,6 +6,7 @@ Every bad argument is one line on stderr and exit status 2, like ``pps-explore``
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -21,6 +22,7 @@ from pps_explore.cli import (
 __all__ = [
     "OneLineParser",
     "add_eval_arguments",
+    "console_script",
     "emit",
     "fail",
     "non_negative_float",
@@ -64,6 +66,16 @@ def add_eval_arguments(
         default=episodes,
         help=f"episodes per evaluation (default {episodes})",
     )
+
+
+def console_script(name: str = "pps-explore") -> str:
+    """Path of the console script ``name`` installed beside this interpreter.
+
+    A subprocess started with it runs the same installation as the caller even where
+    the virtual environment is not activated; falls back to ``name`` (looked up on
+    ``PATH``) when this interpreter has no such script.
+    """
+    return shutil.which(name, path=str(Path(sys.executable).parent)) or name
 
 
 def fail(prog: str, message: str, code: int = 2) -> NoReturn:

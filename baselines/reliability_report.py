@@ -22,7 +22,6 @@ import os
 import platform
 import random
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -30,9 +29,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from baselines.cli_common import OneLineParser, emit, non_negative_int, positive_int
+from baselines.cli_common import (
+    OneLineParser,
+    console_script,
+    emit,
+    non_negative_int,
+    positive_int,
+)
 
-EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
+EXE = console_script()
 RESUME_ENV, RESUME_STEPS = "DoubleIntegrator", 30_000
 SMALL = ["--env", "DoubleIntegrator", "--steps", "200"]
 

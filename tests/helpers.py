@@ -8,7 +8,6 @@ in ``conftest.py``; this module holds plain functions (``from tests.helpers impo
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -18,10 +17,12 @@ from typing import Any
 import minari
 import numpy as np
 
+from baselines.cli_common import console_script
+
 REPO = Path(__file__).resolve().parents[1]
 """The repository root (``cwd`` of the ``python -m baselines...`` runs)."""
 
-EXE = shutil.which("pps-explore", path=str(Path(sys.executable).parent)) or "pps-explore"
+EXE = console_script()
 """The ``pps-explore`` console script of the interpreter that runs the tests."""
 
 EPISODE_META = ("parent_node", "node", "target", "aqr_cost", "aqr_horizon", "status")

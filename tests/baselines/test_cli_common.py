@@ -1,8 +1,11 @@
-"""one_line: an exception as the one line the commands print."""
+"""one_line: an exception as the one line the commands print; console_script: which CLI."""
+
+import sys
+from pathlib import Path
 
 import pytest
 
-from baselines.cli_common import one_line
+from baselines.cli_common import console_script, one_line
 
 
 class _TaskError(Exception):
@@ -24,3 +27,13 @@ class _TaskError(Exception):
 )
 def test_one_line_is_the_type_and_the_first_line_of_the_message(exc, line):
     assert one_line(exc) == line
+
+
+def test_console_script_is_the_one_beside_this_interpreter():
+    script = Path(console_script())
+    assert script.parent == Path(sys.executable).parent
+    assert script.name == "pps-explore"
+
+
+def test_console_script_falls_back_to_the_bare_name_when_none_is_installed():
+    assert console_script("no-such-script-xyz") == "no-such-script-xyz"
