@@ -51,11 +51,12 @@ flags.avx2 = build in ("avx512", "avx2")
 sys.modules["piqp.instruction_set"] = flags
 import gymnasium as gym
 import piqp
-from pps_explore import PlannerExplorer
+from pps_explore import PlannerExplorer, default_config
 from pps_explore.data import dataset_digest
-from pps_explore.planning.config import default_config
-explorer = PlannerExplorer(gym.make(env_id), default_config(env_id, seed=seed))
+env = gym.make(env_id)
+explorer = PlannerExplorer(env, default_config(env_id, seed=seed))
 dataset = explorer.collect(steps, dataset_id="piqp-builds/check-v0")
+env.close()
 print(json.dumps({
     "module": piqp.__name__,
     "episodes": dataset.total_episodes,
