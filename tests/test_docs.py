@@ -788,8 +788,8 @@ QUOTED_MEDIANS = (
         _pair(_ACRO, "DDPG"),
     ),
     _q2_returns(
-        "it is ahead of online SAC (P {}, p {}, not corrected for the table's sixteen"
-        " comparisons; p was 0.073 at six PPS seeds), whose seeds end at the near goal on five"
+        "of online SAC (P {}, p {}, nor is this one; p was 0.073 at six PPS seeds), whose seeds"
+        " end at the near goal on five"
         " of ten and at {} to {} on the other five (PPS's eight at {} to {}), but against"
         " SAC(D_SAC) (P {}, p {}) these seeds show",
         (
@@ -816,8 +816,9 @@ QUOTED_MEDIANS = (
         tuple(Improvement(_CAR, m) for m in ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "ends above every DDPG and SAC(D_DDPG) seed (P {} and {})",
-        (Improvement(_DI, "DDPG"), Improvement(_DI, "SAC(D_DDPG)")),
+        "ends above every DDPG seed (P {}) and every SAC(D_DDPG) seed but seed 9, whose {} only"
+        " PPS's seeds 0 and 7 top (P {}, p {}, not corrected for the table's sixteen comparisons)",
+        (Improvement(_DI, "DDPG"), Final(_DI, "SAC(D_DDPG)", 9), *_pair(_DI, "SAC(D_DDPG)")),
     ),
     _q2_returns(
         "Planar arm: behind online SAC (P(PPS > SAC) {} over every pair of seeds, p {})",
@@ -972,11 +973,18 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 8),),
     ),
     _q2_returns(
-        "115,000, and ends at {}, above every PPS seed but seeds 0 and 7. So SAC(D_SAC), at {} by"
-        " the median of its four seeds, is the double integrator's best median, {} above"
+        "115,000, and ends at {}, above every PPS seed but seeds 0 and 7.",
+        (Final(_DI, "SAC(D_SAC)", 8),),
+    ),
+    _q2_returns(
+        "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
+        " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
+        " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
+        " the median of its five seeds, is the double integrator's best median, {} above"
         " PPS's",
         (
-            Final(_DI, "SAC(D_SAC)", 8),
+            Final(_DI, "SAC(D_DDPG)", 9),
+            Final(_DI, "SAC(D_SAC)", 9),
             (_DI, "SAC(D_SAC)"),
             Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
         ),
@@ -986,13 +994,14 @@ QUOTED_MEDIANS = (
         (Final(_ARM, "SAC(D_SAC)", 1), Final(_ARM, "SAC(D_SAC)", 2), Final(_ARM, "SAC", 7)),
     ),
     _q2_returns(
-        "on the double integrator at seed 1 ({} and {}; SAC(D_SAC)'s seeds 4 and 8, {} and"
-        " {}, are within",
+        "on the double integrator at seed 1 ({} and {}; SAC(D_SAC)'s seeds 4, 8 and 9, {}, {}"
+        " and {}, are within",
         (
             Final(_DI, "PPS", 1),
             Final(_DI, "SAC(D_SAC)", 1),
             Final(_DI, "SAC(D_SAC)", 4),
             Final(_DI, "SAC(D_SAC)", 8),
+            Final(_DI, "SAC(D_SAC)", 9),
         ),
     ),
     _q2_returns(
