@@ -95,6 +95,11 @@ def loadable_builds(flags: Sequence[str] | None = None) -> list[str]:
     return [b for b in BUILDS if b not in _NEEDS or _NEEDS[b] in have]
 
 
+def piqp_module(build: str) -> str:
+    """The module PIQP's ``build`` is, e.g. ``piqp.piqp_python_avx2`` for ``"avx2"``."""
+    return "piqp.piqp_python" if build == "generic" else f"piqp.piqp_python_{build}"
+
+
 def run_build(build: str, env_id: str, steps: int, seed: int) -> BuildRun:
     """Explore ``steps`` transitions of ``env_id`` with PIQP's ``build``, in a new process.
 
@@ -117,8 +122,7 @@ def run_build(build: str, env_id: str, steps: int, seed: int) -> BuildRun:
         last = (done.stderr.strip().splitlines() or ["no output"])[-1]
         raise RuntimeError(f"the {build} run failed: {last}")
     result = json.loads(done.stdout.strip().splitlines()[-1])
-    want = "piqp.piqp_python" if build == "generic" else f"piqp.piqp_python_{build}"
-    if result["module"] != want:
+    if result["module"] != piqp_module(build):
         raise RuntimeError(f"asked PIQP for its {build} build, it loaded {result['module']}")
     return BuildRun(build=build, **result)
 

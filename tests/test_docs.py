@@ -55,9 +55,8 @@ import pytest
 
 import pps_explore  # noqa: F401  (registers the paper envs)
 from tests import gen_api
-from tests.helpers import EXE, subprocess_env
+from tests.helpers import EXE, REPO, subprocess_env
 
-ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
 GENERATED = {"docs/api.md"}
@@ -77,12 +76,12 @@ WORKERS = 2
 
 def doc_files() -> list[Path]:
     """README.md, docs/*.md and datasets/*.md, in a fixed order."""
-    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-    return files + sorted((ROOT / "datasets").glob("*.md"))
+    files = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+    return files + sorted((REPO / "datasets").glob("*.md"))
 
 
 def rel(path: Path) -> str:
-    return path.relative_to(ROOT).as_posix()
+    return path.relative_to(REPO).as_posix()
 
 
 @dataclass(frozen=True)
@@ -291,7 +290,7 @@ def run_page(blocks: list[Block], work: Path, datasets: Path | None) -> dict[str
     if datasets is not None:
         copy_datasets(datasets_needed(blocks), datasets, root)
     payload = [
-        {"label": b.label, "path": str(ROOT / b.file), "line": b.line, "code": shrink(b.code)}
+        {"label": b.label, "path": str(REPO / b.file), "line": b.line, "code": shrink(b.code)}
         for b in blocks
     ]
     (work / "blocks.json").write_text(json.dumps(payload), encoding="utf-8")
@@ -1146,7 +1145,7 @@ QUOTED_MEDIANS = (
 
 def results_tables(results: str, table: str) -> tuple[Path, list[list[list[str]]]]:
     """The committed ``baselines/results/<results>/<table>`` and its Markdown tables."""
-    source = ROOT / "baselines" / "results" / results / table
+    source = REPO / "baselines" / "results" / results / table
     return source, markdown_tables(source.read_text(encoding="utf-8").splitlines())
 
 
@@ -1227,7 +1226,7 @@ def _id(quoted: QuotedMedians | QuotedSeeds | QuotedCounts) -> str:
 @pytest.mark.parametrize("quoted", QUOTED_MEDIANS, ids=_id)
 def test_prose_quotes_the_committed_medians(quoted: QuotedMedians) -> None:
     """A median a sentence copies is the one its results table now holds."""
-    text = "\n".join(section_lines(ROOT / quoted.page, quoted.heading))
+    text = "\n".join(section_lines(REPO / quoted.page, quoted.heading))
     found = phrase_pattern(quoted.template).search(text)
     assert found, f"{quoted.page}: no {quoted.template!r} under {quoted.heading!r}"
     want = median_texts(quoted)
@@ -1251,7 +1250,7 @@ def test_phrase_pattern_spans_line_breaks_and_captures_each_number() -> None:
 
 def test_gap_final_and_past_agree_with_the_committed_curves() -> None:
     """A :class:`Gap`, a :class:`Final` and a :class:`Past` give what ``returns.csv`` says."""
-    with (ROOT / "baselines" / "results" / "paper" / "returns.csv").open() as f:
+    with (REPO / "baselines" / "results" / "paper" / "returns.csv").open() as f:
         rows = [r for r in csv.DictReader(f) if r["env"] == "DoubleIntegrator"]
     finals: dict[str, dict[int, float]] = {}
     for r in sorted(rows, key=lambda r: int(r["step"])):  # the last evaluation wins
@@ -1477,7 +1476,7 @@ def _phrase_groups(page: str, heading: str, pattern: re.Pattern[str], what: str)
 
     ``what`` names the phrase in the failure message when there is no match.
     """
-    text = "\n".join(section_lines(ROOT / page, heading))
+    text = "\n".join(section_lines(REPO / page, heading))
     found = pattern.search(text)
     assert found, f"{page}: no {what!r} under {heading!r}"
     return [" ".join(g.split()) for g in found.groups()]
@@ -1748,7 +1747,7 @@ def test_count_text_and_seed_count_read_as_the_prose_does() -> None:
     assert counts_pattern("on {} (median").search("on three\nof four (median").groups() == (
         "three\nof four",
     )
-    with (ROOT / "baselines" / "results" / "paper" / "coverage.csv").open() as f:
+    with (REPO / "baselines" / "results" / "paper" / "coverage.csv").open() as f:
         rows = [r for r in csv.DictReader(f) if r["env"] == "Acrobot-cont"]
     cover = {
         c: [float(r["coverage"]) for r in rows if r["collector"] == c] for c in ("ddpg", "pps")
@@ -1787,14 +1786,14 @@ def describe_block(path: Path) -> Block:
 
 def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> None:
     """docs/baselines.md's example of the speed factor is the one reproduction.md shows."""
-    block = describe_block(ROOT / "docs" / "reproduction.md")
+    block = describe_block(REPO / "docs" / "reproduction.md")
     shown = re.search(r"measured rates x([\d.]+) \(this machine's speed\)", block.code)
     assert shown, f"{block.label}: no speed factor"
     template = (
         "(`at the reference machine's measured rates x{} (this machine's speed)` in "
         "docs/reproduction.md's `--describe` output)"
     )
-    found = phrase_pattern(template).search((ROOT / "docs" / "baselines.md").read_text())
+    found = phrase_pattern(template).search((REPO / "docs" / "baselines.md").read_text())
     assert found, f"docs/baselines.md: no {template!r}"
     assert found.group(1) == shown.group(1), (
         f"docs/baselines.md quotes x{found.group(1)}, {block.label} shows x{shown.group(1)}"
@@ -1803,7 +1802,7 @@ def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> N
 
 def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
     """What the summary says is left costs what the ``--describe`` block below says."""
-    page = ROOT / "docs" / "reproduction.md"
+    page = REPO / "docs" / "reproduction.md"
     text = "\n".join(section_lines(page, "## Where it stands"))
     template = (
         "(`--describe` below: about {} hours with 2 workers on this machine at its measured "
@@ -1829,8 +1828,8 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
     from baselines.grid.estimates import measured_paces
     from baselines.grid.presets import PRESETS
 
-    block = describe_block(ROOT / "docs" / "reproduction.md")
-    preset, out = PRESETS["paper"], ROOT / "baselines" / "results" / "paper"
+    block = describe_block(REPO / "docs" / "reproduction.md")
+    preset, out = PRESETS["paper"], REPO / "baselines" / "results" / "paper"
     for stage, cells in (("collect", collect_cells(preset)), ("offline", offline_cells(preset))):
         done = sum(is_finished(out, cell) for cell in cells)
         shown = re.search(
@@ -1873,7 +1872,7 @@ def test_describe_paragraph_repeats_the_blocks_own_host_counts() -> None:
     the others by, and how many it scales: a rerun of ``--describe`` on another machine
     changes all three, and the paragraph has to say so too.
     """
-    page = ROOT / "docs" / "reproduction.md"
+    page = REPO / "docs" / "reproduction.md"
     block = describe_block(page)
     line = _OWN_PACE.search(block.code)
     lines = page.read_text().splitlines()
@@ -2000,7 +1999,7 @@ def bold_errors(table: list[list[str]]) -> list[str]:
 )
 def test_quoted_results_tables_equal_the_committed_ones(quoted: Quoted) -> None:
     """A number copied onto a page by hand is the number the results table holds."""
-    tables = markdown_tables(section_lines(ROOT / quoted.page, quoted.heading))
+    tables = markdown_tables(section_lines(REPO / quoted.page, quoted.heading))
     assert len(tables) > quoted.index, (
         f"{quoted.page}: no table {quoted.index} under {quoted.heading!r}"
     )
@@ -2047,9 +2046,9 @@ Their rows are keyed by more than the env (the arm has a row per horizon), so
 @pytest.mark.parametrize("page, heading, table", VERBATIM_TABLES)
 def test_verbatim_tables_equal_the_committed_ones(page: str, heading: str, table: str) -> None:
     """A results table copied whole onto a page is the committed one, row for row."""
-    tables = markdown_tables(section_lines(ROOT / page, heading))
+    tables = markdown_tables(section_lines(REPO / page, heading))
     assert tables, f"{page}: no table under {heading!r}"
-    source = ROOT / "baselines" / "results" / table
+    source = REPO / "baselines" / "results" / table
     committed = markdown_tables(source.read_text(encoding="utf-8").splitlines())[0]
     assert tables[0] == committed, (
         f"{page} under {heading!r} differs from {rel(source)} "
@@ -2087,7 +2086,7 @@ def test_markdown_tables_and_bold_check_catch_what_they_should() -> None:
 
 
 def test_api_md_is_current() -> None:
-    current = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    current = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
     assert current == gen_api.render(), (
         "docs/api.md differs from the code's public API and docstrings; regenerate it "
         f"from the repository root with:  {gen_api.REGENERATE}"

@@ -7,10 +7,9 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-from baselines.piqp_builds import loadable_builds, main, run_build
-from pps_explore import PlannerExplorer
+from baselines.piqp_builds import loadable_builds, main, piqp_module, run_build
+from pps_explore import PlannerExplorer, default_config
 from pps_explore.data import dataset_digest
-from pps_explore.planning.config import default_config
 from pps_explore.provenance import piqp_build
 from tests.helpers import run_module
 
@@ -25,14 +24,23 @@ def test_loadable_builds_follow_the_cpu_flags() -> None:
     assert loadable_builds()[0] == piqp_build()  # the first is the one this CPU loads
 
 
+def test_piqp_module_names_each_build() -> None:
+    assert piqp_module("generic") == "piqp.piqp_python"
+    assert piqp_module("avx2") == "piqp.piqp_python_avx2"
+    assert piqp_module("avx512") == "piqp.piqp_python_avx512"
+
+
 def test_the_native_run_makes_the_dataset_this_process_makes() -> None:
     """The child's build, episodes and digest against a collection done here."""
-    explorer = PlannerExplorer(gym.make(ENV_ID), default_config(ENV_ID, seed=3))
-    dataset = explorer.collect(STEPS, dataset_id="here/check-v0")
+    env = gym.make(ENV_ID)
+    try:
+        explorer = PlannerExplorer(env, default_config(ENV_ID, seed=3))
+        dataset = explorer.collect(STEPS, dataset_id="here/check-v0")
+    finally:
+        env.close()
     episodes, digest = dataset.total_episodes, dataset_digest(dataset)
     native = run_build(piqp_build(), ENV_ID, STEPS, 3)
-    suffix = "" if piqp_build() == "generic" else f"_{piqp_build()}"
-    assert native.module == f"piqp.piqp_python{suffix}"
+    assert native.module == piqp_module(piqp_build())
     assert (native.episodes, native.sha256) == (episodes, digest)
     assert native.coverage == pytest.approx(explorer.last_coverage)
 

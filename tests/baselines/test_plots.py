@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +29,8 @@ from baselines.plots import (
     summarise_curves,
     tree_figsize,
 )
+from tests.helpers import run_module
 
-REPO = Path(__file__).resolve().parents[2]
 DPI = 40  # small images: fast to write and read back
 ENVS = ("DoubleIntegrator", "Acrobot-cont")
 DIRECT = ("DDPG", "SAC")
@@ -418,13 +416,7 @@ def test_cli(returns_csv, coverage_csv, tmp_path, capsys):
 
 
 def test_cli_module_entry_point(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "baselines.plots", "--coverage", str(tmp_path / "no.csv")],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = run_module("baselines.plots", ["--coverage", str(tmp_path / "no.csv")], tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         f"python -m baselines.plots: error: no such file: {tmp_path / 'no.csv'}"
