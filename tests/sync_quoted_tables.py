@@ -30,13 +30,13 @@ import re
 import sys
 from pathlib import Path
 
+from tests.helpers import REPO
 from tests.test_docs import (
     _NUMBER_TEXT,
     QUOTED_COUNTS,
     QUOTED_MEDIANS,
     QUOTED_SEEDS,
     QUOTED_TABLES,
-    ROOT,
     Quoted,
     _has_values,
     _key_columns,
@@ -112,21 +112,21 @@ def synced(page: Path, text: str | None = None) -> str:
         text = page.read_text(encoding="utf-8")
     lines = text.splitlines()
     for quoted in QUOTED_TABLES:
-        if ROOT / quoted.page != page:
+        if REPO / quoted.page != page:
             continue
         start, end = table_spans(lines, quoted.heading)[quoted.index]
         table = markdown_tables(lines[start:end])[0]
         lines[start:end] = rendered(quoted, table, lines[start])
     text = "\n".join(lines) + "\n"
     for medians in QUOTED_MEDIANS:
-        if ROOT / medians.page == page:
+        if REPO / medians.page == page:
             text = _with_medians(text, medians.heading, medians.template, median_texts(medians))
     for seeds in QUOTED_SEEDS:
-        if ROOT / seeds.page == page:
+        if REPO / seeds.page == page:
             lists = [seed_list_text(wanted) for wanted in seeds.lists]
             text = _with_seeds(text, seeds.heading, seeds.template, lists)
     for counts in QUOTED_COUNTS:
-        if ROOT / counts.page == page:
+        if REPO / counts.page == page:
             text = _with_counts(text, counts.heading, counts.template, count_texts(counts))
     return text
 
@@ -188,10 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     stale = []
     quoted = (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS, *QUOTED_COUNTS)
-    for page in sorted({ROOT / q.page for q in quoted}):
+    for page in sorted({REPO / q.page for q in quoted}):
         text = synced(page)
         if text != page.read_text(encoding="utf-8"):
-            stale.append(page.relative_to(ROOT).as_posix())
+            stale.append(page.relative_to(REPO).as_posix())
             if not args.check:
                 page.write_text(text, encoding="utf-8")
     verb = "stale" if args.check else "rewritten"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from tests.helpers import REPO
 from tests.sync_quoted_tables import (
     _with_counts,
     _with_medians,
@@ -15,7 +16,6 @@ from tests.test_docs import (
     QUOTED_MEDIANS,
     QUOTED_SEEDS,
     QUOTED_TABLES,
-    ROOT,
     count_texts,
     counts_pattern,
     median_texts,
@@ -24,12 +24,12 @@ from tests.test_docs import (
     seeds_pattern,
 )
 
-PAGE = ROOT / "docs" / "reproduction.md"
+PAGE = REPO / "docs" / "reproduction.md"
 
 
 def test_it_leaves_the_committed_pages_as_they_are() -> None:
     quoted = (*QUOTED_TABLES, *QUOTED_MEDIANS, *QUOTED_SEEDS, *QUOTED_COUNTS)
-    for page in sorted({ROOT / q.page for q in quoted}):
+    for page in sorted({REPO / q.page for q in quoted}):
         assert synced(page) == page.read_text(encoding="utf-8"), page
     assert main(["--check"]) == 0
 
