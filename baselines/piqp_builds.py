@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from baselines.cli_common import OneLineParser, fail, non_negative_int, parse_count
 from pps_explore.envs import resolve_env_id
-from pps_explore.provenance import cpu_info
+from pps_explore.provenance import cpu_info, piqp_module
 
 __all__ = ["BUILDS", "BuildRun", "loadable_builds", "main", "run_build"]
 
@@ -93,11 +93,6 @@ def loadable_builds(flags: Sequence[str] | None = None) -> list[str]:
     """The builds a CPU with these vector flags can run (:func:`cpu_info`'s if ``None``)."""
     have = set(cpu_info().get("cpu_vector_flags", []) if flags is None else flags)
     return [b for b in BUILDS if b not in _NEEDS or _NEEDS[b] in have]
-
-
-def piqp_module(build: str) -> str:
-    """The module PIQP's ``build`` is, e.g. ``piqp.piqp_python_avx2`` for ``"avx2"``."""
-    return "piqp.piqp_python" if build == "generic" else f"piqp.piqp_python_{build}"
 
 
 def run_build(build: str, env_id: str, steps: int, seed: int) -> BuildRun:

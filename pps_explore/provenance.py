@@ -30,6 +30,7 @@ __all__ = [
     "machine_info",
     "package_versions",
     "piqp_build",
+    "piqp_module",
     "source_info",
 ]
 
@@ -97,6 +98,15 @@ def piqp_build() -> str:
     if instruction_set.avx2:
         return "avx2"
     return "generic"
+
+
+def piqp_module(build: str) -> str:
+    """The module that is PIQP's ``build`` (a :func:`piqp_build` name).
+
+    For example ``piqp.piqp_python_avx2`` for ``"avx2"`` and ``piqp.piqp_python`` for
+    ``"generic"``.
+    """
+    return "piqp.piqp_python" if build == "generic" else f"piqp.piqp_python_{build}"
 
 
 def package_versions(packages: tuple[str, ...] = NUMERICAL_PACKAGES) -> dict[str, str]:

@@ -23,15 +23,17 @@ def test_cpu_info_reads_the_model_and_the_vector_flags(tmp_path):
     assert provenance.cpu_info(tmp_path / "missing") == {}
 
 
+def test_piqp_module_names_each_build():
+    assert provenance.piqp_module("generic") == "piqp.piqp_python"
+    assert provenance.piqp_module("avx2") == "piqp.piqp_python_avx2"
+    assert provenance.piqp_module("avx512") == "piqp.piqp_python_avx512"
+
+
 def test_piqp_build_is_the_module_piqp_loaded():
     import piqp  # noqa: F401  (loads its build)
 
-    loaded = {
-        name.removeprefix("piqp.piqp_python").lstrip("_") or "generic"
-        for name in sys.modules
-        if name.startswith("piqp.piqp_python")
-    }
-    assert loaded == {provenance.piqp_build()}
+    loaded = {name for name in sys.modules if name.startswith("piqp.piqp_python")}
+    assert loaded == {provenance.piqp_module(provenance.piqp_build())}
 
 
 def test_package_versions_say_what_is_missing():

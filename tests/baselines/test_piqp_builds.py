@@ -7,10 +7,10 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-from baselines.piqp_builds import loadable_builds, main, piqp_module, run_build
+from baselines.piqp_builds import loadable_builds, main, run_build
 from pps_explore import PlannerExplorer, default_config
 from pps_explore.data import dataset_digest
-from pps_explore.provenance import piqp_build
+from pps_explore.provenance import piqp_build, piqp_module
 from tests.helpers import run_module
 
 ENV_ID = "pps_explore/DoubleIntegrator-v0"
@@ -22,12 +22,6 @@ def test_loadable_builds_follow_the_cpu_flags() -> None:
     assert loadable_builds(["avx", "avx2", "fma", "sse4_2"]) == ["avx2", "generic"]
     assert loadable_builds(["sse4_2"]) == ["generic"]
     assert loadable_builds()[0] == piqp_build()  # the first is the one this CPU loads
-
-
-def test_piqp_module_names_each_build() -> None:
-    assert piqp_module("generic") == "piqp.piqp_python"
-    assert piqp_module("avx2") == "piqp.piqp_python_avx2"
-    assert piqp_module("avx512") == "piqp.piqp_python_avx512"
 
 
 def test_the_native_run_makes_the_dataset_this_process_makes() -> None:
