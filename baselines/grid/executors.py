@@ -96,7 +96,8 @@ class LocalExecutor:
             exc = fut.exception()
             if isinstance(exc, BrokenProcessPool):
                 if pool is not None and pool is self._pool:  # the next submit starts a new one
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    # its manager thread is ending (it failed the futures); joined, as in close
+                    pool.shutdown(wait=True, cancel_futures=True)
                     self._pool = None
                 exc = RuntimeError("a worker process died (killed or out of memory?)")
             finished.append((fut, None if exc else fut.result(), exc))
@@ -108,6 +109,13 @@ class LocalExecutor:
         ``cancel`` (an interrupt): drop the cells not started yet and terminate the
         workers of the running ones, which would otherwise go on without the driver and
         its cell locks, and race a rerun that runs the same cells.
+
+        Either way the pool's manager thread is joined before this returns. One left
+        running after ``shutdown(wait=False)`` can close its wake-up pipe while the
+        interpreter's exit hook writes to it (CPython 3.11; later releases lock the pipe,
+        python/cpython#125451), and the grid's last line became ``OSError: [Errno 9] Bad
+        file descriptor`` instead of its interrupt message, now and then. With the workers
+        gone the thread sees a broken pool and ends at once.
         """
         if self._pool is None:
             return
@@ -121,7 +129,11 @@ class LocalExecutor:
                     process.terminate()
                 for process in processes:
                     process.join(timeout=30)
-        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+                for process in processes:  # a worker that ignored SIGTERM
+                    if process.is_alive():
+                        process.kill()
+                        process.join()
+        self._pool.shutdown(wait=True, cancel_futures=cancel)
         self._pool = None
 
 

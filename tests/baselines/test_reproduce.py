@@ -46,6 +46,7 @@ from baselines.grid.estimates import (
     recorded_wall_s,
     schedule_seconds,
 )
+from baselines.grid.executors import LocalExecutor
 from baselines.grid.outputs import (
     COVERAGE_FIELDS,
     RETURNS_FIELDS,
@@ -1024,6 +1025,47 @@ def test_sigterm_stops_the_grid_and_its_running_cells(tmp_path):
     assert "started collect DoubleIntegrator/" in stdout
     time.sleep(5)  # a worker left running would end its smoke cell in seconds
     assert not list((out / "cells").rglob("*.json"))
+
+
+def _manager_threads() -> list[threading.Thread]:
+    """The live ``ProcessPoolExecutor`` manager threads of this process."""
+    return [t for t in threading.enumerate() if type(t).__name__ == "_ExecutorManagerThread"]
+
+
+def test_local_executor_replaces_a_dead_worker_and_closes_with_nothing_left_running():
+    """A dead worker fails its cell; an interrupted pool leaves nothing running.
+
+    The cell of a worker that dies fails in one line and the next cells get a new pool;
+    ``close(cancel=True)`` (an interrupt) returns with every cell settled, its workers
+    gone and the pool's manager thread joined.
+
+    A manager thread left running (``shutdown(wait=False)``) raced the interpreter's exit
+    hook on CPython 3.11: an interrupted grid's last line was sometimes ``OSError: [Errno
+    9] Bad file descriptor`` instead of its one-line message. The race itself is too
+    narrow to provoke here; a broken pool's thread, which the replacement used to leave
+    running, is the check that fails without the join.
+    """
+    before = _manager_threads()
+    executor = LocalExecutor(2)
+    pool = executor._ensure_pool()
+    died = pool.submit(os._exit, 1)  # a worker killed (out of memory) while on its cell
+    executor._pool_of[died] = pool
+    [(handle, result, error)] = executor.wait([died], timeout=120)
+    assert handle is died and result is None
+    assert str(error) == "a worker process died (killed or out of memory?)"
+    assert executor._pool is None and _manager_threads() == before  # joined, not left
+    assert executor._ensure_pool().submit(os.getpid).result(timeout=120) != os.getpid()
+
+    pool = executor._ensure_pool()
+    running = [pool.submit(time.sleep, 600) for _ in range(3)]  # two workers, one queued
+    workers = list(pool._processes.values())
+    assert len(workers) == 2
+    t0 = time.monotonic()
+    executor.close(cancel=True)
+    assert time.monotonic() - t0 < 60  # terminated, not waited for
+    assert all(f.done() for f in running)
+    assert not any(w.is_alive() for w in workers)
+    assert executor._pool is None and _manager_threads() == before
 
 
 # ray.init starts its processes with subprocess (fork, then exec at once in the child),
