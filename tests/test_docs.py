@@ -1853,6 +1853,61 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
     )
 
 
+_COLLECT_BULLET = re.compile(
+    r"^- \*\*DDPG and SAC, seed (?P<seed>\d+) on (?P<env>the double integrator|the arm|the "
+    r"Acrobot|the car)\b(?P<text>.*?)(?=^- \*\*|^#|\Z)",
+    re.M | re.S,
+)
+"""A run bullet of ``reproduction.md`` for one env's DDPG and SAC collect cells of a seed."""
+
+_BULLET_ENVS = {
+    "the double integrator": "DoubleIntegrator",
+    "the arm": "PlanarArm",
+    "the Acrobot": "Acrobot-cont",
+    "the car": "MountainCar-cont",
+}
+
+
+def test_collect_bullets_say_whether_their_offline_cells_ran() -> None:
+    """A bullet on one seed's DDPG and SAC collections tells the truth about their offline cells.
+
+    Where the committed results hold both offline cells, the bullet gives the command that
+    ran them (``--stage offline`` or ``all``) and does not say they have not run; where
+    they hold neither, it says nothing ran them and gives no ``--stage offline`` command
+    (an ``all`` one may be there, for a run stopped before its offline stage). Two
+    bullets said "have not run" for sessions after their cells had.
+    """
+    from baselines.grid.cells import Cell, is_finished
+    from baselines.grid.presets import PRESETS
+
+    preset, out = PRESETS["paper"], REPO / "baselines" / "results" / "paper"
+    page = (REPO / "docs" / "reproduction.md").read_text()
+    bullets = list(_COLLECT_BULLET.finditer(page))
+    assert len(bullets) >= 30, f"found {len(bullets)} collect bullets; has their title changed?"
+    for bullet in bullets:
+        seed, env = int(bullet["seed"]), _BULLET_ENVS[bullet["env"]]
+        text, title = " ".join(bullet["text"].split()), f"seed {seed} on {bullet['env']}"
+        finished = [
+            is_finished(out, Cell("offline", env, collector, seed, learner))
+            for collector in ("ddpg", "sac")
+            for learner in preset.learners
+        ]
+        command = re.search(
+            rf"--stage (?:offline|all) --collectors ddpg sac --seeds {seed} --envs "
+            rf"(?:\S+ )*{re.escape(env)}(?: |`|$)",
+            text,
+        )
+        if all(finished):
+            assert "offline cells have not run" not in text, f"{title}: its offline cells ran"
+            assert command, f"{title}: no command for the offline cells that ran"
+        else:
+            assert not any(finished), f"{title}: one of its two offline cells ran"
+            stopped = command and "--stage all" in command[0]  # a run stopped before them
+            assert (not command or stopped) and "offline cells ran" not in text, (
+                f"{title}: its offline cells have not run"
+            )
+
+
 _OWN_PACE = re.compile(
     r"^\s*on this host .*? at the pace of the (?P<cells>\d+) of them that ran on a machine like "
     r"this one [^\n]*?(?:; (?P<borrowed>\d+) cells? of a kind or env this host has not run at "
