@@ -829,7 +829,7 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "On the Acrobot it is ahead of online SAC (P {}, p {}), which reaches the goal on one "
-        "seed of ten (seed 9), and SAC(D_SAC) (P {}, p {}), which does on one seed of eight"
+        "seed of ten (seed 9), and SAC(D_SAC) (P {}, p {}), which does on one seed of nine"
         " (seed 9), and level with online DDPG (P {}, p {}) and SAC(D_DDPG) (P {}, p {})",
         (
             *_pair(_ACRO, "SAC"),
