@@ -1874,7 +1874,7 @@ def test_collect_bullets_say_whether_their_offline_cells_ran() -> None:
     Where the committed results hold both offline cells, the bullet gives the command that
     ran them (``--stage offline`` or ``all``) and does not say they have not run; where
     they hold neither, it says nothing ran them and gives no ``--stage offline`` command
-    (an ``all`` one may be there, for a run stopped before its offline stage). Two
+    (an ``all`` one may be there, for a run stopped before its offline stage). Three
     bullets said "have not run" for sessions after their cells had.
     """
     from baselines.grid.cells import Cell, is_finished
