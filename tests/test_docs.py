@@ -1854,18 +1854,11 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
 
 
 _COLLECT_BULLET = re.compile(
-    r"^- \*\*DDPG and SAC, seed (?P<seed>\d+) on (?P<env>the double integrator|the arm|the "
-    r"Acrobot|the car)\b(?P<text>.*?)(?=^- \*\*|^#|\Z)",
+    rf"^- \*\*DDPG and SAC, seed (?P<seed>\d+) on (?P<env>{'|'.join(ENV_PROSE.values())})\b"
+    r"(?P<text>.*?)(?=^- \*\*|^#|\Z)",
     re.M | re.S,
 )
 """A run bullet of ``reproduction.md`` for one env's DDPG and SAC collect cells of a seed."""
-
-_BULLET_ENVS = {
-    "the double integrator": "DoubleIntegrator",
-    "the arm": "PlanarArm",
-    "the Acrobot": "Acrobot-cont",
-    "the car": "MountainCar-cont",
-}
 
 
 def test_collect_bullets_say_whether_their_offline_cells_ran() -> None:
@@ -1878,14 +1871,15 @@ def test_collect_bullets_say_whether_their_offline_cells_ran() -> None:
     bullets said "have not run" for sessions after their cells had.
     """
     from baselines.grid.cells import Cell, is_finished
-    from baselines.grid.presets import PRESETS
+    from baselines.grid.presets import ENV_TITLES, PRESETS
 
+    env_of_prose = {ENV_PROSE[title]: env for env, title in ENV_TITLES.items()}
     preset, out = PRESETS["paper"], REPO / "baselines" / "results" / "paper"
     page = (REPO / "docs" / "reproduction.md").read_text()
     bullets = list(_COLLECT_BULLET.finditer(page))
     assert len(bullets) >= 30, f"found {len(bullets)} collect bullets; has their title changed?"
     for bullet in bullets:
-        seed, env = int(bullet["seed"]), _BULLET_ENVS[bullet["env"]]
+        seed, env = int(bullet["seed"]), env_of_prose[bullet["env"]]
         text, title = " ".join(bullet["text"].split()), f"seed {seed} on {bullet['env']}"
         finished = [
             is_finished(out, Cell("offline", env, collector, seed, learner))
