@@ -984,7 +984,7 @@ QUOTED_MEDIANS = (
         "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
         " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
         " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
-        " the median of its five seeds, is the double integrator's best median, {} above"
+        " the median of its six seeds, is the double integrator's best median, {} above"
         " PPS's",
         (
             Final(_DI, "SAC(D_DDPG)", 9),
@@ -1009,8 +1009,21 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "ahead of it at seed 3 ({} against {}), though {} below it by the median",
-        (Final(_DI, "PPS", 3), Final(_DI, "SAC(D_SAC)", 3), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
+        "ahead of it at seeds 3 and 7 ({} against {}, {} against {}), though {} below it by the"
+        " median",
+        (
+            Final(_DI, "PPS", 3),
+            Final(_DI, "SAC(D_SAC)", 3),
+            Final(_DI, "PPS", 7),
+            Final(_DI, "SAC(D_SAC)", 7),
+            Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
+        ),
+    ),
+    _q2_returns(
+        "below 50 from 15,000 on) and ends at {}, and SAC(D_SAC) stays at the near goal to 60,000"
+        " updates, is above 200 from 65,000 on (28 of 41, in a row) and ends at {}, below every"
+        " PPS seed",
+        (Final(_DI, "SAC(D_DDPG)", 7), Final(_DI, "SAC(D_SAC)", 7)),
     ),
     _q2_returns(
         "80,000; final {}, {}, {}, {}, {}, {}, {} and {})",
