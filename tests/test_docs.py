@@ -984,13 +984,25 @@ QUOTED_MEDIANS = (
         "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
         " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
         " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
-        " the median of its six seeds, is the double integrator's best median, {} above"
+        " the median of its seven seeds, is the double integrator's best median, {} above"
         " PPS's",
         (
             Final(_DI, "SAC(D_DDPG)", 9),
             Final(_DI, "SAC(D_SAC)", 9),
             (_DI, "SAC(D_SAC)"),
             Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
+        ),
+    ),
+    _q2_returns(
+        "At seed 6, where both online runs stayed at the near goal ({} and {}) and neither"
+        " dataset holds a reward above 1, both stay there too: SAC(D_DDPG) reaches it at 35,000"
+        " updates and is between 164 and 174 from there on, ending at {}, SAC(D_SAC) between"
+        " 155 and 174 from 15,000 updates on, ending at {}; neither gets above 200.",
+        (
+            Final(_DI, "DDPG", 6),
+            Final(_DI, "SAC", 6),
+            Final(_DI, "SAC(D_DDPG)", 6),
+            Final(_DI, "SAC(D_SAC)", 6),
         ),
     ),
     _q2_returns(
@@ -1009,11 +1021,13 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "ahead of it at seeds 3 and 7 ({} against {}, {} against {}), though {} below it by the"
-        " median",
+        "ahead of it at seeds 3, 6 and 7 ({} against {}, {} against {}, {} against {}), though {}"
+        " below it by the median",
         (
             Final(_DI, "PPS", 3),
             Final(_DI, "SAC(D_SAC)", 3),
+            Final(_DI, "PPS", 6),
+            Final(_DI, "SAC(D_SAC)", 6),
             Final(_DI, "PPS", 7),
             Final(_DI, "SAC(D_SAC)", 7),
             Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
