@@ -1047,14 +1047,27 @@ QUOTED_MEDIANS = (
         "on the PPS data ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-9), online SAC"
         " at {},"
         " {}, {},"
-        " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {} and"
-        " {} (seeds 1-5 and 7-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
+        " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {}, {}"
+        " and {} (seeds 1-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
         " the goal, at {}.",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(10)),
             *(Final(_ARM, "SAC", seed) for seed in range(10)),
-            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in (1, 2, 3, 4, 5, 7, 8, 9)),
+            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in range(1, 10)),
             Final(_ARM, "SAC(D_DDPG)", 7),
+        ),
+    ),
+    _q2_returns(
+        "never near 159.0, and ends at {}, above its online run's {}; SAC(D_SAC) is above"
+        " 159.0 in every evaluation from {} updates on ({} of 41, in a row), peaks at 173.5"
+        " and ends at {}, below its online run's {} and above every PPS seed",
+        (
+            Final(_ARM, "SAC(D_DDPG)", 6),
+            Final(_ARM, "DDPG", 6),
+            Past(_ARM, "SAC(D_SAC)", 6, first=True),
+            Past(_ARM, "SAC(D_SAC)", 6),
+            Final(_ARM, "SAC(D_SAC)", 6),
+            Final(_ARM, "SAC", 6),
         ),
     ),
     _q2_returns(
