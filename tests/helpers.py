@@ -121,12 +121,14 @@ def write_pendulum_dataset(
     seed: int,
     constant_reward: float | None = None,
     description: str = "synthetic episodes that terminate and are truncated",
+    metadata: dict[str, object] | None = None,
 ) -> minari.MinariDataset:
     """A synthetic Pendulum-v1 dataset whose episodes end in both ways.
 
     Episode ``i`` has ``lengths[i]`` random transitions (observations in [-1, 1],
     actions in Pendulum's [-2, 2], normal rewards or ``constant_reward``) and ends in a
-    termination when ``i`` is in ``terminated``, else in a truncation.
+    termination when ``i`` is in ``terminated``, else in a truncation. ``metadata`` goes
+    into the dataset's metadata (``write_dataset``'s).
     """
     import gymnasium as gym
 
@@ -153,4 +155,5 @@ def write_pendulum_dataset(
         author_email="tests@example.com",
         code_permalink="https://example.com",
         description=description,
+        metadata=metadata,
     )

@@ -412,7 +412,7 @@ def describe_progress(
         todo = [c for c in cells if not is_finished(out, c)]
         # the collect stage, when it runs first, makes the datasets of its own cells
         recollect = missing_datasets(
-            preset, [c for c in todo if c.collect_cell() not in collect_todo]
+            preset, [c for c in todo if c.collect_cell() not in collect_todo], out
         )
         stages += [("re-collect", recollect, recollect), ("offline", cells, todo)]
     timed = _timed_cells(preset, out)  # each record read once, for both lines

@@ -337,7 +337,7 @@ def offline_stage(
             print(f"{PROG}: cell {cell.label} failed: {message}", file=sys.stderr, flush=True)
         else:
             runnable.append(cell)
-    missing = missing_datasets(preset, runnable)
+    missing = missing_datasets(preset, runnable, out)
     if missing:
         say(
             f"offline: {len(missing)} dataset{'s are' if len(missing) != 1 else ' is'} not in "
@@ -354,7 +354,7 @@ def offline_stage(
             get_executor,
             sub,
             "re-collect",
-            finished=lambda c: not missing_datasets(preset, [c]),  # collected elsewhere
+            finished=lambda c: not missing_datasets(preset, [c], out),  # collected elsewhere
             progress_every=progress_every,
         )
         report.recollected = sub.done

@@ -37,6 +37,7 @@ __all__ = [
     "init_worker",
     "missing_datasets",
     "ray_cell",
+    "recorded_coverage",
     "replaced_summary",
     "run_cell",
 ]
@@ -82,8 +83,15 @@ def _rel(out: Path, path: Path) -> str:
         return str(path)
 
 
-def dataset_ready(ds_id: str, steps: int) -> bool:
-    """Whether the local Minari root holds ``ds_id`` with ``steps`` transitions."""
+def dataset_ready(ds_id: str, steps: int, coverage: float | None = None) -> bool:
+    """Whether the local Minari root holds ``ds_id`` with ``steps`` transitions.
+
+    With ``coverage`` (what the dataset's collect record says), the dataset's own
+    ``coverage`` metadata must also be that: a dataset of the right size that another
+    machine's arithmetic made otherwise (or another run left in the root) is not the one
+    the record describes, and an offline cell must not train on it under that record.
+    A dataset whose metadata has no coverage is taken by its size alone.
+    """
     import warnings
 
     import minari
@@ -91,22 +99,40 @@ def dataset_ready(ds_id: str, steps: int) -> bool:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return int(minari.load_dataset(ds_id).total_steps) == steps
+            dataset = minari.load_dataset(ds_id)
+            if int(dataset.total_steps) != steps:
+                return False
+            stored = (dataset.storage.metadata or {}).get("coverage")
     except Exception:  # missing, half-written or unreadable: collect it again
         return False
+    return coverage is None or stored is None or float(stored) == float(coverage)
 
 
-def missing_datasets(preset: Preset, cells: Sequence[Cell]) -> list[Cell]:
+def recorded_coverage(out: Path | None, cell: Cell) -> float | None:
+    """The coverage the committed record of collect cell ``cell`` in ``out`` says, if any."""
+    if out is None:
+        return None
+    record = read_json(collect_json_path(out, cell))
+    value = record.get("coverage") if isinstance(record, dict) else None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def missing_datasets(preset: Preset, cells: Sequence[Cell], out: Path | None = None) -> list[Cell]:
     """The collect cells of the datasets ``cells`` train on that the local root lacks.
 
-    A dataset counts as missing when :func:`dataset_ready` says so (absent, unreadable
-    or of another size); each collect cell is listed once, in the order of ``cells``.
+    A dataset counts as missing when :func:`dataset_ready` says so (absent, unreadable,
+    of another size or, with ``out``, of another coverage than its record in ``out``
+    says); each collect cell is listed once, in the order of ``cells``.
     """
     needed = dict.fromkeys(c.collect_cell() for c in cells)  # once each, in order
     return [
         c
         for c in needed
-        if not dataset_ready(dataset_id(preset, c.env, c.collector, c.seed), preset.collect_steps)
+        if not dataset_ready(
+            dataset_id(preset, c.env, c.collector, c.seed),
+            preset.collect_steps,
+            recorded_coverage(out, c),
+        )
     ]
 
 
@@ -253,7 +279,7 @@ def _offline(preset: Preset, cell: Cell, out: Path, progress: ProgressWriter) ->
     started = time.perf_counter()
     ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
     recollected = False
-    if not dataset_ready(ds_id, preset.collect_steps):
+    if not dataset_ready(ds_id, preset.collect_steps, recorded_coverage(out, cell.collect_cell())):
         _collect(preset, cell.collect_cell(), out, progress, "re-collecting its dataset")
         recollected = True
     progress.start("training", preset.offline_steps, "updates")

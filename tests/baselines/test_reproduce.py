@@ -564,7 +564,9 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     _finish(out, offline[0])  # pps-s0
     (out / "preset.json").write_text(json.dumps(preset.config()))
     ready = {dataset_id(preset, "DoubleIntegrator", "pps", 1)}
-    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: ds_id in ready)
+    monkeypatch.setattr(
+        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: ds_id in ready
+    )
     secs = {c: cell_seconds(preset, c) for c in collect + offline}
 
     def minutes(cells):
@@ -640,7 +642,9 @@ def test_describe_progress_at_the_pace_of_finished_cells(tmp_path, monkeypatch):
     out = tmp_path / "out"
     (out / "preset.json").parent.mkdir(parents=True)
     (out / "preset.json").write_text(json.dumps(preset.config()))
-    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: False)
+    monkeypatch.setattr(
+        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: False
+    )
     pps0, pps1, sac0, sac1 = (
         Cell("collect", "DoubleIntegrator", "pps", 0),
         Cell("collect", "DoubleIntegrator", "pps", 1),
@@ -716,7 +720,9 @@ def test_describe_progress_on_this_host(tmp_path, monkeypatch):
     out = tmp_path / "out"
     (out / "preset.json").parent.mkdir(parents=True)
     (out / "preset.json").write_text(json.dumps(preset.config()))
-    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda ds_id, steps: False)
+    monkeypatch.setattr(
+        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: False
+    )
     here = {"cpu_model": "Here CPU", "cpu_vector_flags": ["avx2"], "cpu_count": 2}
     other = {**here, "cpu_vector_flags": ["avx2", "avx512f"]}  # another kind of machine
     pps0, pps1, pps2, sac0, sac1, sac2 = (
@@ -939,7 +945,7 @@ def test_offline_cell_on_a_dataset_another_invocation_collects_is_not_run(tmp_pa
     pps = Cell("collect", "DoubleIntegrator", "pps", 0)
     monkeypatch.setattr(
         "baselines.grid.stages.missing_datasets",
-        lambda preset, cells: [c.collect_cell() for c in cells],
+        lambda preset, cells, out=None: [c.collect_cell() for c in cells],
     )
     held, _ = try_cell_lock(tmp_path, pps)
     fake = _FakeExecutor(bad=set())
@@ -1369,3 +1375,34 @@ def test_ddpg_sb2_collector_runs_ddpg_with_stable_baselines_v2_defaults(tmp_path
     }
     assert "| env | DDPG-SB2 | SAC(D_DDPG-SB2) |" in (out / "returns.md").read_text()
     assert "| DDPG-SB2 | seeds |" in (out / "coverage.md").read_text()
+
+
+def test_a_dataset_of_another_coverage_than_its_record_counts_as_missing(tmp_path):
+    """Right size, other coverage: not the dataset the record describes, so re-collect it.
+
+    A machine whose arithmetic differs in the last digits can make an SB3 dataset of the
+    same size whose coverage is not the record's (docs/reproduction.md, the arm's seed 0);
+    an offline cell must not train on it under that record.
+    """
+    from baselines.grid.cells import dataset_id
+    from baselines.grid.workers import dataset_ready, missing_datasets, recorded_coverage
+    from tests.helpers import write_pendulum_dataset
+
+    offline = Cell("offline", "DoubleIntegrator", "ddpg", 0, "d3rlpy-sac")
+    collect = offline.collect_cell()
+    ds_id = dataset_id(SMOKE, collect.env, collect.collector, collect.seed)
+    n = SMOKE.collect_steps  # the readiness check reads the size and the metadata only
+    write_pendulum_dataset(ds_id, [n], [], seed=0, metadata={"coverage": 10.95})
+    record = collect_json_path(tmp_path, collect)
+    record.parent.mkdir(parents=True)
+
+    assert recorded_coverage(tmp_path, collect) is None  # no record: taken by its size
+    assert dataset_ready(ds_id, n) and not missing_datasets(SMOKE, [offline], tmp_path)
+    record.write_text(json.dumps({"coverage": 10.95}))
+    assert recorded_coverage(tmp_path, collect) == 10.95
+    assert not missing_datasets(SMOKE, [offline], tmp_path)
+    record.write_text(json.dumps({"coverage": 10.62}))
+    assert not dataset_ready(ds_id, n, 10.62)
+    assert missing_datasets(SMOKE, [offline], tmp_path) == [collect]
+    assert not missing_datasets(SMOKE, [offline])  # without an out dir, by size alone
+    assert not dataset_ready(ds_id, n + 1)  # another size
