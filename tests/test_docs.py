@@ -789,7 +789,7 @@ QUOTED_MEDIANS = (
     _q2_returns(
         "of online SAC (P {}, p {}, nor is this one; p was 0.073 at six PPS seeds), whose seeds"
         " end at the near goal on five"
-        " of ten and at {} to {} on the other five (PPS's eight at {} to {}), but against"
+        " of ten and at {} to {} on the other five (PPS's ten at {} to {}), but against"
         " SAC(D_SAC) (P {}, p {}) these seeds show",
         (
             *_pair(_DI, "SAC"),
@@ -816,7 +816,8 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "ends above every DDPG seed (P {}) and every SAC(D_DDPG) seed but seed 9, whose {} only"
-        " PPS's seeds 0 and 7 top (P {}, p {}, not corrected for the table's sixteen comparisons)",
+        " PPS's seeds 0, 7 and 8 top (P {}, p {}, not corrected for the table's sixteen"
+        " comparisons)",
         (Improvement(_DI, "DDPG"), Final(_DI, "SAC(D_DDPG)", 9), *_pair(_DI, "SAC(D_DDPG)")),
     ),
     _q2_returns(
@@ -955,8 +956,8 @@ QUOTED_MEDIANS = (
         ((_ARM, "SAC"), (_ARM, "SAC(D_SAC)")),
     ),
     _q2_returns(
-        "It ends at {}, {}, {}, {}, {}, {}, {} and {}. The paper saw the same dip",
-        tuple(Final(_DI, "PPS", seed) for seed in range(8)),
+        "It ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {}. The paper saw the same dip",
+        tuple(Final(_DI, "PPS", seed) for seed in range(10)),
     ),
     _q2_returns(
         "at {}, level with SAC on the PPS data; SAC trained on the seed-1 DDPG dataset, the"
@@ -968,8 +969,8 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 3), Final(_DI, "SAC(D_SAC)", 3)),
     ),
     _q2_returns(
-        "on (37 of 41) and ends at {}, above every PPS seed but seeds 0 and 7; SAC on the saturated"
-        " DDPG dataset (32 rewards above 1) never gets above 35 and ends at {}.",
+        "on (37 of 41) and ends at {}, above every PPS seed but seeds 0, 7, 8 and 9; SAC on the"
+        " saturated DDPG dataset (32 rewards above 1) never gets above 35 and ends at {}.",
         (Final(_DI, "SAC(D_SAC)", 4), Final(_DI, "SAC(D_DDPG)", 4)),
     ),
     _q2_returns(
@@ -977,7 +978,7 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 8),),
     ),
     _q2_returns(
-        "115,000, and ends at {}, above every PPS seed but seeds 0 and 7.",
+        "115,000, and ends at {}, above every PPS seed but seeds 0, 7 and 8.",
         (Final(_DI, "SAC(D_SAC)", 8),),
     ),
     _q2_returns(
@@ -1010,14 +1011,16 @@ QUOTED_MEDIANS = (
         (Final(_ARM, "SAC(D_SAC)", 1), Final(_ARM, "SAC(D_SAC)", 2), Final(_ARM, "SAC", 7)),
     ),
     _q2_returns(
-        "on the double integrator at seed 1 ({} and {}; SAC(D_SAC)'s seeds 4, 8 and 9, {}, {}"
-        " and {}, are within",
+        "on the double integrator at seeds 1, 8 and 9 ({} against {}, {} against {}, {} against"
+        " {}; SAC(D_SAC)'s seed 4, at {}, is within",
         (
             Final(_DI, "PPS", 1),
             Final(_DI, "SAC(D_SAC)", 1),
-            Final(_DI, "SAC(D_SAC)", 4),
+            Final(_DI, "PPS", 8),
             Final(_DI, "SAC(D_SAC)", 8),
+            Final(_DI, "PPS", 9),
             Final(_DI, "SAC(D_SAC)", 9),
+            Final(_DI, "SAC(D_SAC)", 4),
         ),
     ),
     _q2_returns(
@@ -1071,11 +1074,11 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "stays there: above 200 in {}, {}, {}, {}, {}, {}, {} and {} of its 41 evaluations,"
-        " from {}, {}, {}, {}, {}, {}, {} and {} updates on.",
+        "stays there: above 200 in {}, {}, {}, {}, {}, {}, {}, {}, {} and {} of its 41"
+        " evaluations, from {}, {}, {}, {}, {}, {}, {}, {}, {} and {} updates on.",
         (
-            *(Past(_DI, "PPS", seed) for seed in range(8)),
-            *(Past(_DI, "PPS", seed, first=True) for seed in range(8)),
+            *(Past(_DI, "PPS", seed) for seed in range(10)),
+            *(Past(_DI, "PPS", seed, first=True) for seed in range(10)),
         ),
     ),
     _q2_returns(
