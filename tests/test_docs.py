@@ -866,7 +866,7 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "past the near goal on every seed (median {})",
+        "past the near goal on every seed (median {}, the row's best)",
         "paper",
         "returns.md",
         ((_DI, "PPS"),),
@@ -874,10 +874,10 @@ QUOTED_MEDIANS = (
     QuotedMedians(
         "docs/reproduction.md",
         "## Where it stands",
-        "(median {}, the row's best, {} above PPS's)",
+        "(median {}, {} below PPS's)",
         "paper",
         "returns.md",
-        ((_DI, "SAC(D_SAC)"), Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS"))),
+        ((_DI, "SAC(D_SAC)"), Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)"))),
     ),
     QuotedMedians(
         "docs/reproduction.md",
@@ -985,13 +985,13 @@ QUOTED_MEDIANS = (
         "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
         " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
         " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
-        " the median of its seven seeds, is the double integrator's best median, {} above"
-        " PPS's",
+        " the median of its eight seeds, is {} below PPS's ten, the double integrator's best"
+        " median",
         (
             Final(_DI, "SAC(D_DDPG)", 9),
             Final(_DI, "SAC(D_SAC)", 9),
             (_DI, "SAC(D_SAC)"),
-            Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
+            Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)")),
         ),
     ),
     _q2_returns(
@@ -1024,16 +1024,18 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "ahead of it at seeds 3, 6 and 7 ({} against {}, {} against {}, {} against {}), though {}"
-        " below it by the median",
+        "ahead of it at seeds 0, 3, 6 and 7 ({} against {}, {} against {}, {} against {}, {}"
+        " against {}), and {} above it by the median",
         (
+            Final(_DI, "PPS", 0),
+            Final(_DI, "SAC(D_SAC)", 0),
             Final(_DI, "PPS", 3),
             Final(_DI, "SAC(D_SAC)", 3),
             Final(_DI, "PPS", 6),
             Final(_DI, "SAC(D_SAC)", 6),
             Final(_DI, "PPS", 7),
             Final(_DI, "SAC(D_SAC)", 7),
-            Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),
+            Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)")),
         ),
     ),
     _q2_returns(
@@ -1169,8 +1171,8 @@ QUOTED_MEDIANS = (
         (Past(_ACRO, "DDPG", 6, first=True), Past(_ACRO, "DDPG", 6)),
     ),
     _q2_returns(
-        "(SAC on SAC's data has the best median, {} above it)",
-        (Gap((_DI, "SAC(D_SAC)"), (_DI, "PPS")),),
+        "though by the median it is the row's best, {} above SAC on SAC's data, the next",
+        (Gap((_DI, "PPS"), (_DI, "SAC(D_SAC)")),),
     ),
     QuotedMedians(
         "docs/reproduction.md",
