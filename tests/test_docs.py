@@ -1045,8 +1045,8 @@ QUOTED_MEDIANS = (
         (Final(_DI, "SAC(D_DDPG)", 7), Final(_DI, "SAC(D_SAC)", 7)),
     ),
     _q2_returns(
-        "80,000; final {}, {}, {}, {}, {}, {}, {} and {})",
-        tuple(Final(_CAR, "PPS", seed) for seed in range(8)),
+        "80,000; final {}, {}, {}, {}, {}, {}, {}, {}, {} and {})",
+        tuple(Final(_CAR, "PPS", seed) for seed in range(10)),
     ),
     _q2_returns(
         "on the PPS data ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-9), online SAC"
@@ -1398,8 +1398,8 @@ QUOTED_SEEDS = (
     QuotedSeeds(
         "docs/reproduction.md",
         "## Where it stands",
-        "**Not run yet:** SAC on the PPS data at {},",
-        (SeedList("paper", "returns.md", ("PPS",), missing=True),),
+        "**Not run yet:** SAC on the DDPG and SAC data at {}; that is",
+        (SeedList("paper", "returns.md", ("SAC(D_DDPG)", "SAC(D_SAC)"), missing=True),),
     ),
     QuotedSeeds(
         "docs/reproduction.md",
@@ -1864,6 +1864,22 @@ def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
     assert list(found.groups()) == describe_hours(page), (
         f"the summary quotes {list(found.groups())} hours, the --describe block "
         f"{describe_hours(page)}"
+    )
+
+
+def test_summary_counts_the_indirect_cells_not_run_yet() -> None:
+    """The "Not run yet" line counts the SAC(D_DDPG) and SAC(D_SAC) cells ``returns.md`` lacks."""
+    _, tables = results_tables("paper", "returns.md")
+    indirect = ("SAC(D_DDPG)", "SAC(D_SAC)")
+    cells = [cell for row in tables[1][1:] if row[1] in indirect for cell in row[2:]]
+    page = REPO / "docs" / "reproduction.md"
+    text = "\n".join(section_lines(page, "## Where it stands"))
+    template = "that is {} of its {} cells"
+    found = phrase_pattern(template).search(text)
+    assert found, f"docs/reproduction.md: no {template!r} under '## Where it stands'"
+    want = [str(cells.count("-")), str(len(cells))]
+    assert list(found.groups()) == want, (
+        f"the summary counts {list(found.groups())} cells, returns.md lacks {want}"
     )
 
 
