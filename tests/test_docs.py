@@ -1852,19 +1852,16 @@ def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> N
 
 def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
     """What the summary says is left costs what the ``--describe`` block below says."""
-    page = REPO / "docs" / "reproduction.md"
-    text = "\n".join(section_lines(page, "## Where it stands"))
     template = (
         "(`--describe` below: about {} hours with 2 workers on this machine at its measured "
         "speed, about {} at the pace the finished cells kept, about {} at this machine's "
         "own pace)"
     )
-    found = phrase_pattern(template).search(text)
-    assert found, f"docs/reproduction.md: no {template!r} under '## Where it stands'"
-    assert list(found.groups()) == describe_hours(page), (
-        f"the summary quotes {list(found.groups())} hours, the --describe block "
-        f"{describe_hours(page)}"
+    got = _phrase_groups(
+        "docs/reproduction.md", "## Where it stands", phrase_pattern(template), template
     )
+    want = describe_hours(REPO / "docs" / "reproduction.md")
+    assert got == want, f"the summary quotes {got} hours, the --describe block {want}"
 
 
 def test_summary_counts_the_indirect_cells_not_run_yet() -> None:
@@ -1872,15 +1869,12 @@ def test_summary_counts_the_indirect_cells_not_run_yet() -> None:
     _, tables = results_tables("paper", "returns.md")
     indirect = ("SAC(D_DDPG)", "SAC(D_SAC)")
     cells = [cell for row in tables[1][1:] if row[1] in indirect for cell in row[2:]]
-    page = REPO / "docs" / "reproduction.md"
-    text = "\n".join(section_lines(page, "## Where it stands"))
     template = "that is {} of its {} cells"
-    found = phrase_pattern(template).search(text)
-    assert found, f"docs/reproduction.md: no {template!r} under '## Where it stands'"
-    want = [str(cells.count("-")), str(len(cells))]
-    assert list(found.groups()) == want, (
-        f"the summary counts {list(found.groups())} cells, returns.md lacks {want}"
+    got = _phrase_groups(
+        "docs/reproduction.md", "## Where it stands", phrase_pattern(template), template
     )
+    want = [str(cells.count("-")), str(len(cells))]
+    assert got == want, f"the summary counts {got} cells, returns.md lacks {want}"
 
 
 def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
