@@ -11,10 +11,12 @@ records with the committed ones::
     .venv/bin/python -m baselines.compare_records /tmp/check
 
 Each cell gets one line: ``as recorded`` (the same steps, episodes, coverage and tree
-size), ``as a replaced record`` (what an earlier record of the cell said, which its
-``replaced`` list keeps: the machine that made that one made this dataset), ``differs``,
-or ``no committed record``. Each line names the CPU the committed record says it ran on
-(``host``; records made before 2026-12-18 do not say), told against this one.
+size, and for a DDPG or SAC cell the same online learning curve, line by line: a
+coverage can come out the same from another run), ``as a replaced record`` (what an
+earlier record of the cell said, which its ``replaced`` list keeps: the machine that
+made that one made this dataset), ``differs``, or ``no committed record``. Each line
+names the CPU the committed record says it ran on (``host``; records made before
+2026-12-18 do not say), told against this one.
 """
 
 from __future__ import annotations
@@ -55,10 +57,16 @@ class Comparison:
     recorded_host: str
     """The CPU the committed record ran on, as its ``host`` says against this one (``a CPU
     not recorded`` where it has none; ``""`` where there is no committed record)."""
+    curve: str = ""
+    """What the online learning curves of a DDPG or SAC cell, the scratch run's and the
+    committed one's, say: ``the same online curve``, ``its online curve otherwise from step
+    N`` (the first evaluation that differs), or ``""`` where there are not two to compare."""
 
     def line(self) -> str:
         """The cell's line of the report."""
         text = f"{self.cell}: {self.verdict} ({_outcome(self.here)}"
+        if self.curve:
+            text += f", {self.curve}"
         if self.verdict != "as recorded" and self.recorded:
             text += f"; the record: {_outcome(self.recorded)}"
         if self.recorded:
@@ -110,6 +118,33 @@ def _record(path: Path) -> dict[str, Any]:
     return record
 
 
+def _curve_rows(out: Path, record: Mapping[str, Any]) -> list[str] | None:
+    """The lines of the online curve a collect record names, or None if it has none."""
+    name = record.get("curve")
+    if not isinstance(name, str) or not name:
+        return None  # a PPS cell: no online learning
+    path = out / name
+    return path.read_text().splitlines() if path.is_file() else None
+
+
+def _curves(
+    scratch: Path, ours: Mapping[str, Any], committed: Path, theirs: Mapping[str, Any]
+) -> str:
+    """:attr:`Comparison.curve` of a scratch record and a committed one, in their out dirs."""
+    mine, recorded = _curve_rows(scratch, ours), _curve_rows(committed, theirs)
+    if mine is None or recorded is None:
+        return ""
+    if mine == recorded:
+        return "the same online curve"
+    for row, (a, b) in enumerate(zip(mine, recorded, strict=False)):
+        if a != b:
+            where = f"step {a.split(',', 1)[0]}" if row else "its header"
+            return f"its online curve otherwise from {where}"
+    n = len(mine) - 1  # one is the other cut short
+    counts = f"{n} evaluation{'' if n == 1 else 's'} against the record's {len(recorded) - 1}"
+    return f"its online curve otherwise: {counts}"
+
+
 def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparison]:
     """Each collect record under ``scratch/cells/collect`` against ``committed``'s.
 
@@ -138,14 +173,15 @@ def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparis
         if not other.is_file():
             found.append(Comparison(cell, "no committed record", here, {}, ""))
             continue
-        record = _record(other)
+        record, curve = _record(other), ""
         if here == _outcomes(record):
-            verdict = "as recorded"
+            curve = _curves(scratch, _record(path), committed, record)
+            verdict = "differs" if curve.startswith("its online curve otherwise") else "as recorded"
         elif any(here == _outcomes(r) for r in record.get("replaced", [])):
-            verdict = "as a replaced record"
+            verdict = "as a replaced record"  # the committed curve is not that record's
         else:
             verdict = "differs"
-        found.append(Comparison(cell, verdict, here, _outcomes(record), _host(record, this)))
+        found.append(Comparison(cell, verdict, here, _outcomes(record), _host(record, this), curve))
     return found
 
 

@@ -369,6 +369,13 @@ def offline_stage(
                     "docs/getting-started.md)",
                     file=sys.stderr,
                 )
+            elif result.get("curve_changed"):
+                print(
+                    f"{PROG}: warning: {cell.label} gave another online curve this time, at "
+                    f"its record's coverage {before} (made on another kind of CPU? "
+                    "docs/getting-started.md)",
+                    file=sys.stderr,
+                )
         lost = {f["cell"] for f in sub.failures}
         for cell in [c for c in runnable if c.collect_cell().label in lost]:
             runnable.remove(cell)

@@ -145,7 +145,12 @@ def _collect(
 ) -> dict[str, Any]:
     """Run one collect cell and write its JSON (always replaces its dataset).
 
-    ``progress`` hears of its env steps as the phase ``phase``.
+    ``progress`` hears of its env steps as the phase ``phase``. A record already there
+    is kept where the collection made what it says (wall time and host aside), and
+    replaced, its summary kept in ``replaced``, where it did not: another size or
+    coverage, or for DDPG and SAC another online curve than the one the record names
+    (the returned summary then says ``curve_changed``), as a run on another kind of CPU
+    can give at the record's coverage.
     """
     progress.start(phase, preset.collect_steps, "env steps")
     import warnings
@@ -164,6 +169,7 @@ def _collect(
         "dataset_id": ds_id,
         "config": preset.config(),
     }
+    curve_changed = False  # a PPS cell has no online curve
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if cell.collector in PPS_SAMPLERS:
@@ -198,6 +204,10 @@ def _collect(
             )
 
             curve = direct_curve_path(out, cell)
+            # the online curve the record was made with: a run can give another one at the
+            # record's coverage (the car's DDPG never leaves the valley floor), and that
+            # curve is then not the record's
+            before = curve.read_bytes() if curve.is_file() else None
             if cell.collector not in SB3_COLLECTORS:
                 raise ValueError(
                     f"unknown collector {cell.collector!r}: use one of {', '.join(ALL_COLLECTORS)}"
@@ -225,15 +235,16 @@ def _collect(
                 coverage=res.coverage,
                 curve=_rel(out, curve),
             )
+            curve_changed = before is not None and curve.read_bytes() != before
     result["wall_s"] = time.perf_counter() - started
     result["host"] = host_info()
     path = collect_json_path(out, cell)
     old = read_json(path)
-    if not _same_but_timing(old, result):
+    if curve_changed or not _same_but_timing(old, result):
         if old is not None:
             result["replaced"] = [*old.get("replaced", []), replaced_summary(old)]
         atomic_write_json(path, result)
-    return result
+    return {**result, "curve_changed": True} if curve_changed and old is not None else result
 
 
 TIMING_KEYS = ("wall_s", "host")

@@ -123,3 +123,46 @@ def test_two_collections_on_this_machine_are_as_recorded(tmp_path: Path) -> None
     assert [c.verdict for c in found] == ["as recorded"] * len(found) and found
     assert all(c.line().endswith("the record was made on this kind of CPU)") for c in found)
     assert all(c.here["steps"] > 0 and c.here["coverage"] > 0 for c in found)
+
+
+def _sb3_record(out: Path, name: str, curve: str, **fields: object) -> None:
+    """A DDPG or SAC collect record and the online curve it names, as the grid writes them."""
+    rel = f"curves/MountainCar-cont/{name}--direct.csv"
+    (out / rel).parent.mkdir(parents=True, exist_ok=True)
+    (out / rel).write_text(curve)
+    path = out / "cells" / "collect" / "MountainCar-cont" / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    record = {"collector": name.split("-")[0], "wall_s": 1.0, "curve": rel, **fields}
+    path.write_text(json.dumps(record))
+
+
+def test_a_run_with_the_recorded_coverage_but_another_online_curve_differs(
+    tmp_path: Path,
+) -> None:
+    """The car's seed-2 DDPG run came out at its record's coverage from another run.
+
+    Its car never left the valley floor, so the same cells were visited; the online
+    evaluations differed from the first one on. The coverage alone cannot tell.
+    """
+    scratch, committed = tmp_path / "scratch", tmp_path / "committed"
+    made = {"steps": 100, "episodes": 2, "coverage": 2.08}
+    head = "step,mean_return\n0,-0.2336755401749126\n"
+    _sb3_record(committed, "ddpg-s2", head + "5000,-3.87e-06\n", **made)
+    _sb3_record(scratch, "ddpg-s2", head + "5000,-0.00026\n", **made)
+    _sb3_record(committed, "sac-s2", head + "5000,-0.1\n", **made)
+    _sb3_record(scratch, "sac-s2", head + "5000,-0.1\n", **made)
+    _sb3_record(committed, "sac-s3", head + "5000,-0.1\n", **made)
+    _sb3_record(scratch, "sac-s3", head, **made)  # cut short
+    found = {c.cell: c for c in compare(scratch, committed)}
+    ddpg, sac = found["MountainCar-cont/ddpg-s2"], found["MountainCar-cont/sac-s2"]
+    assert ddpg.verdict == "differs" and ddpg.curve == "its online curve otherwise from step 5000"
+    assert ddpg.line() == (
+        "MountainCar-cont/ddpg-s2: differs (coverage 2.08 %, 2 episodes, its online curve "
+        "otherwise from step 5000; the record: coverage 2.08 %, 2 episodes; the record was "
+        "made on a CPU not recorded)"
+    )
+    assert sac.verdict == "as recorded" and sac.curve == "the same online curve"
+    assert found["MountainCar-cont/sac-s3"].curve == (
+        "its online curve otherwise: 1 evaluation against the record's 2"
+    )
+    assert found["MountainCar-cont/sac-s3"].verdict == "differs"

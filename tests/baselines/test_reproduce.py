@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 import os
 import re
@@ -299,6 +300,38 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
         }
     ]
     assert pps_curve.read_bytes() == old_pps
+
+    # A DDPG or SAC run can give its record's coverage with another online curve (the
+    # car's seed-2 DDPG on the eleventh machine): not the recorded run, so the
+    # re-collection replaces the record too, and the grid warns. As if the recorded run
+    # had evaluated otherwise:
+    direct = out / "curves/DoubleIntegrator/sac-s0--direct.csv"
+    true_direct = direct.read_bytes()
+    rows = list(csv.reader(io.StringIO(true_direct.decode())))
+    rows[1][1] = repr(float(rows[1][1]) + 1.0)
+    with direct.open("w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows(rows)
+    assert direct.read_bytes() != true_direct
+    sac_record = out / "cells/collect/DoubleIntegrator/sac-s0.json"
+    sac_made = json.loads(sac_record.read_text())
+    curve.unlink()  # SAC's offline cell runs again, on a fresh root
+    sixth = _run(
+        out, "--workers", "1", "--no-figures", "--stage", "offline", root=tmp_path / "fresh-3"
+    )
+    assert sixth.returncode == 0, sixth.stderr
+    assert (
+        "warning: collect DoubleIntegrator/sac-s0 gave another online curve this time, at its "
+        f"record's coverage {sac_made['coverage']} (made on another kind of CPU? "
+        "docs/getting-started.md)"
+    ) in sixth.stderr
+    assert direct.read_bytes() == true_direct  # the curve this run made
+    remade = json.loads(sac_record.read_text())
+    assert remade["replaced"] == [replaced_summary(sac_made)]
+    assert {k: remade[k] for k in ("coverage", "steps", "episodes")} == {
+        k: sac_made[k] for k in ("coverage", "steps", "episodes")
+    }
+    assert "curve_changed" not in remade  # said by the run, not kept in the record
+    assert curve.read_bytes() == old_curve
 
 
 @pytest.mark.parametrize(
