@@ -118,6 +118,10 @@ def _record(path: Path) -> dict[str, Any]:
     return record
 
 
+_SAME_CURVE = "the same online curve"
+""":attr:`Comparison.curve` where the two online curves are the same, line by line."""
+
+
 def _curve_rows(out: Path, record: Mapping[str, Any]) -> list[str] | None:
     """The lines of the online curve a collect record names, or None if it has none."""
     name = record.get("curve")
@@ -135,7 +139,7 @@ def _curves(
     if mine is None or recorded is None:
         return ""
     if mine == recorded:
-        return "the same online curve"
+        return _SAME_CURVE
     for row, (a, b) in enumerate(zip(mine, recorded, strict=False)):
         if a != b:
             where = f"step {a.split(',', 1)[0]}" if row else "its header"
@@ -168,15 +172,16 @@ def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparis
     found = []
     for path in paths:
         cell = f"{path.parent.name}/{path.stem}"
-        here = _outcomes(_record(path))
+        made = _record(path)
+        here = _outcomes(made)
         other = committed / "cells" / "collect" / path.parent.name / path.name
         if not other.is_file():
             found.append(Comparison(cell, "no committed record", here, {}, ""))
             continue
         record, curve = _record(other), ""
         if here == _outcomes(record):
-            curve = _curves(scratch, _record(path), committed, record)
-            verdict = "differs" if curve.startswith("its online curve otherwise") else "as recorded"
+            curve = _curves(scratch, made, committed, record)
+            verdict = "as recorded" if curve in ("", _SAME_CURVE) else "differs"
         elif any(here == _outcomes(r) for r in record.get("replaced", [])):
             verdict = "as a replaced record"  # the committed curve is not that record's
         else:

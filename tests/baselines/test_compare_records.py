@@ -12,10 +12,11 @@ from tests.helpers import run_module
 MADE = {"steps": 100, "episodes": 7, "coverage": 12.5, "tree_nodes": 8}
 
 
-def _record(out: Path, name: str, **fields: object) -> None:
-    path = out / "cells" / "collect" / "Acrobot-cont" / f"{name}.json"
+def _record(out: Path, name: str, env: str = "Acrobot-cont", **fields: object) -> None:
+    path = out / "cells" / "collect" / env / f"{name}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"collector": "pps", "wall_s": 1.0, **fields}))
+    collector = name.split("-")[0]
+    path.write_text(json.dumps({"collector": collector, "wall_s": 1.0, **fields}))
 
 
 def test_each_verdict_and_the_cpu_of_the_record(tmp_path: Path) -> None:
@@ -130,10 +131,7 @@ def _sb3_record(out: Path, name: str, curve: str, **fields: object) -> None:
     rel = f"curves/MountainCar-cont/{name}--direct.csv"
     (out / rel).parent.mkdir(parents=True, exist_ok=True)
     (out / rel).write_text(curve)
-    path = out / "cells" / "collect" / "MountainCar-cont" / f"{name}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    record = {"collector": name.split("-")[0], "wall_s": 1.0, "curve": rel, **fields}
-    path.write_text(json.dumps(record))
+    _record(out, name, "MountainCar-cont", curve=rel, **fields)
 
 
 def test_a_run_with_the_recorded_coverage_but_another_online_curve_differs(
