@@ -11,8 +11,9 @@ records with the committed ones::
     .venv/bin/python -m baselines.compare_records /tmp/check
 
 Each cell gets one line: ``as recorded`` (the same steps, episodes, coverage and tree
-size, and for a DDPG or SAC cell the same online learning curve, line by line: a
-coverage can come out the same from another run), ``as a replaced record`` (what an
+size, the same dataset digest where both records have one, and for a DDPG or SAC cell
+the same online learning curve, line by line: a coverage can come out the same from
+another run), ``as a replaced record`` (what an
 earlier record of the cell said, which its ``replaced`` list keeps: the machine that
 made that one made this dataset), ``differs``, or ``no committed record``. Each line
 names the CPU the committed record says it ran on (``host``; records made before
@@ -29,15 +30,17 @@ from typing import Any
 
 from baselines.atomic import read_json
 from baselines.cli_common import OneLineParser, fail
-from baselines.grid.workers import REPLACED_KEYS, TIMING_KEYS
+from baselines.grid.workers import DIGEST_KEY, REPLACED_KEYS, TIMING_KEYS
 from pps_explore.provenance import host_info
 
 __all__ = ["OUTCOME_KEYS", "Comparison", "compare", "main"]
 
 PROG = "python -m baselines.compare_records"
 
-OUTCOME_KEYS = tuple(k for k in REPLACED_KEYS if k not in TIMING_KEYS)
-"""What a collect record says of the dataset it made (not of how long it took, or where)."""
+OUTCOME_KEYS = tuple(k for k in REPLACED_KEYS if k not in (*TIMING_KEYS, DIGEST_KEY))
+"""What a collect record says of the dataset it made (not of how long it took, or where),
+its digest aside: records made before 2026-12-25 have none, and two records' digests are
+compared only where both have one."""
 
 DEFAULT_COMMITTED = Path(__file__).resolve().parent / "results" / "paper"
 
@@ -61,12 +64,17 @@ class Comparison:
     """What the online learning curves of a DDPG or SAC cell, the scratch run's and the
     committed one's, say: ``the same online curve``, ``its online curve otherwise from step
     N`` (the first evaluation that differs), or ``""`` where there are not two to compare."""
+    digest: str = ""
+    """``another dataset digest`` where both records have a
+    :data:`~baselines.grid.workers.DIGEST_KEY` and the two differ, else ``""``."""
 
     def line(self) -> str:
         """The cell's line of the report."""
         text = f"{self.cell}: {self.verdict} ({_outcome(self.here)}"
         if self.curve:
             text += f", {self.curve}"
+        if self.digest:
+            text += f", {self.digest}"
         if self.verdict != "as recorded" and self.recorded:
             text += f"; the record: {_outcome(self.recorded)}"
         if self.recorded:
@@ -105,6 +113,12 @@ def _host(record: Mapping[str, Any], here: Mapping[str, Any]) -> str:
 
 def _outcomes(record: Mapping[str, Any]) -> dict[str, Any]:
     return {k: record[k] for k in OUTCOME_KEYS if k in record}
+
+
+def _same_dataset(ours: Mapping[str, Any], theirs: Mapping[str, Any]) -> bool:
+    """Whether two records' outcomes agree, and their digests where both have one."""
+    a, b = ours.get(DIGEST_KEY), theirs.get(DIGEST_KEY)
+    return _outcomes(ours) == _outcomes(theirs) and (a is None or b is None or a == b)
 
 
 def _record(path: Path) -> dict[str, Any]:
@@ -178,15 +192,19 @@ def compare(scratch: Path, committed: Path = DEFAULT_COMMITTED) -> list[Comparis
         if not other.is_file():
             found.append(Comparison(cell, "no committed record", here, {}, ""))
             continue
-        record, curve = _record(other), ""
-        if here == _outcomes(record):
+        record, curve, digest = _record(other), "", ""
+        if _same_dataset(made, record):
             curve = _curves(scratch, made, committed, record)
             verdict = "as recorded" if curve in ("", _SAME_CURVE) else "differs"
-        elif any(here == _outcomes(r) for r in record.get("replaced", [])):
+        elif any(_same_dataset(made, r) for r in record.get("replaced", [])):
             verdict = "as a replaced record"  # the committed curve is not that record's
         else:
             verdict = "differs"
-        found.append(Comparison(cell, verdict, here, _outcomes(record), _host(record, this), curve))
+            if here == _outcomes(record):  # so their digests differ
+                digest = "another dataset digest"
+        found.append(
+            Comparison(cell, verdict, here, _outcomes(record), _host(record, this), curve, digest)
+        )
     return found
 
 

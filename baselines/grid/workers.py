@@ -30,6 +30,7 @@ from baselines.grid.presets import ALL_COLLECTORS, PPS_SAMPLERS, SB3_COLLECTORS,
 from pps_explore.provenance import host_info
 
 __all__ = [
+    "DIGEST_KEY",
     "REPLACED_KEYS",
     "THREAD_VARS",
     "TIMING_KEYS",
@@ -38,6 +39,7 @@ __all__ = [
     "missing_datasets",
     "ray_cell",
     "recorded_coverage",
+    "recorded_digest",
     "replaced_summary",
     "run_cell",
 ]
@@ -83,18 +85,27 @@ def _rel(out: Path, path: Path) -> str:
         return str(path)
 
 
-def dataset_ready(ds_id: str, steps: int, coverage: float | None = None) -> bool:
+def dataset_ready(
+    ds_id: str, steps: int, coverage: float | None = None, digest: str | None = None
+) -> bool:
     """Whether the local Minari root holds ``ds_id`` with ``steps`` transitions.
 
     With ``coverage`` (what the dataset's collect record says), the dataset's own
     ``coverage`` metadata must also be that: a dataset of the right size that another
     machine's arithmetic made otherwise (or another run left in the root) is not the one
     the record describes, and an offline cell must not train on it under that record.
-    A dataset whose metadata has no coverage is taken by its size alone.
+    A dataset whose metadata has no coverage is taken by its size alone. With ``digest``
+    (the record's :data:`DIGEST_KEY`), the dataset's
+    :func:`~pps_explore.data.dataset_digest` must be that too, which tells apart what size
+    and coverage cannot: another run that filled the same coverage cells (the car's
+    seed-2 DDPG on the eleventh machine of docs/reproduction.md). Records made before
+    the digest was recorded have none; their datasets are taken by size and coverage.
     """
     import warnings
 
     import minari
+
+    from pps_explore.data import dataset_digest
 
     try:
         with warnings.catch_warnings():
@@ -103,26 +114,37 @@ def dataset_ready(ds_id: str, steps: int, coverage: float | None = None) -> bool
             if int(dataset.total_steps) != steps:
                 return False
             stored = (dataset.storage.metadata or {}).get("coverage")
+            if coverage is not None and stored is not None and float(stored) != float(coverage):
+                return False
+            return digest is None or dataset_digest(dataset) == digest
     except Exception:  # missing, half-written or unreadable: collect it again
         return False
-    return coverage is None or stored is None or float(stored) == float(coverage)
+
+
+def _collect_record(out: Path | None, cell: Cell) -> dict[str, Any]:
+    """The committed record of collect cell ``cell`` in ``out`` (``{}`` if none)."""
+    record = read_json(collect_json_path(out, cell)) if out is not None else None
+    return record if isinstance(record, dict) else {}
 
 
 def recorded_coverage(out: Path | None, cell: Cell) -> float | None:
     """The coverage the committed record of collect cell ``cell`` in ``out`` says, if any."""
-    if out is None:
-        return None
-    record = read_json(collect_json_path(out, cell))
-    value = record.get("coverage") if isinstance(record, dict) else None
+    value = _collect_record(out, cell).get("coverage")
     return float(value) if isinstance(value, (int, float)) else None
+
+
+def recorded_digest(out: Path | None, cell: Cell) -> str | None:
+    """The :data:`DIGEST_KEY` of the record of collect cell ``cell`` in ``out``, if any."""
+    value = _collect_record(out, cell).get(DIGEST_KEY)
+    return value if isinstance(value, str) and value else None
 
 
 def missing_datasets(preset: Preset, cells: Sequence[Cell], out: Path | None = None) -> list[Cell]:
     """The collect cells of the datasets ``cells`` train on that the local root lacks.
 
     A dataset counts as missing when :func:`dataset_ready` says so (absent, unreadable,
-    of another size or, with ``out``, of another coverage than its record in ``out``
-    says); each collect cell is listed once, in the order of ``cells``.
+    of another size or, with ``out``, of another coverage or digest than its record in
+    ``out`` says); each collect cell is listed once, in the order of ``cells``.
     """
     needed = dict.fromkeys(c.collect_cell() for c in cells)  # once each, in order
     return [
@@ -132,6 +154,7 @@ def missing_datasets(preset: Preset, cells: Sequence[Cell], out: Path | None = N
             dataset_id(preset, c.env, c.collector, c.seed),
             preset.collect_steps,
             recorded_coverage(out, c),
+            recorded_digest(out, c),
         )
     ]
 
@@ -155,7 +178,10 @@ def _collect(
     progress.start(phase, preset.collect_steps, "env steps")
     import warnings
 
+    import minari
+
     from pps_explore import resolve_env_id
+    from pps_explore.data import dataset_digest
 
     started = time.perf_counter()
     env_id = resolve_env_id(cell.env)
@@ -195,6 +221,7 @@ def _collect(
                 tree_nodes=explorer.tree_size,
                 curve=None,
             )
+            result[DIGEST_KEY] = dataset_digest(dataset)
         else:
             from baselines.collect import (
                 SB2_DDPG_KWARGS,
@@ -235,6 +262,7 @@ def _collect(
                 coverage=res.coverage,
                 curve=_rel(out, curve),
             )
+            result[DIGEST_KEY] = dataset_digest(minari.load_dataset(ds_id))
             curve_changed = before is not None and curve.read_bytes() != before
     result["wall_s"] = time.perf_counter() - started
     result["host"] = host_info()
@@ -250,7 +278,13 @@ def _collect(
 TIMING_KEYS = ("wall_s", "host")
 """A collect record's keys that say how long it took and on what, not what it made."""
 
-REPLACED_KEYS = ("steps", "episodes", "coverage", "tree_nodes", "wall_s", "host")
+DIGEST_KEY = "dataset_sha256"
+"""A collect record's key for its dataset's :func:`~pps_explore.data.dataset_digest`.
+
+Records made before 2026-12-25 lack it; :func:`dataset_ready` then goes by size and
+coverage, and a re-collection that gives what such a record says keeps it as it is."""
+
+REPLACED_KEYS = ("steps", "episodes", "coverage", "tree_nodes", DIGEST_KEY, "wall_s", "host")
 """What a collect record keeps, in its ``replaced`` list, of each record it replaced."""
 
 
@@ -270,12 +304,14 @@ def _same_but_timing(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> b
 
     A re-collection (a fresh Minari root) that gives the same dataset keeps the record of
     the first collection, its wall time and host with it (and its ``replaced`` list), so
-    committed results do not change with each machine.
+    committed results do not change with each machine. A record made before datasets'
+    digests were recorded (no :data:`DIGEST_KEY`) is compared without it and kept as it
+    is: the new digest is of this machine's dataset, which the old record cannot vouch for.
     """
     if old is None:
         return False
     fresh = json.loads(json.dumps(dict(new), sort_keys=True, default=str))
-    ignored = (*TIMING_KEYS, "replaced")
+    ignored = (*TIMING_KEYS, "replaced", *(() if DIGEST_KEY in old else (DIGEST_KEY,)))
     return {k: v for k, v in old.items() if k not in ignored} == {
         k: v for k, v in fresh.items() if k not in ignored
     }
@@ -290,8 +326,11 @@ def _offline(preset: Preset, cell: Cell, out: Path, progress: ProgressWriter) ->
     started = time.perf_counter()
     ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
     recollected = False
-    if not dataset_ready(ds_id, preset.collect_steps, recorded_coverage(out, cell.collect_cell())):
-        _collect(preset, cell.collect_cell(), out, progress, "re-collecting its dataset")
+    collect = cell.collect_cell()
+    if not dataset_ready(
+        ds_id, preset.collect_steps, recorded_coverage(out, collect), recorded_digest(out, collect)
+    ):
+        _collect(preset, collect, out, progress, "re-collecting its dataset")
         recollected = True
     progress.start("training", preset.offline_steps, "updates")
     curve = offline_curve_path(out, cell)

@@ -164,3 +164,32 @@ def test_a_run_with_the_recorded_coverage_but_another_online_curve_differs(
         "its online curve otherwise: 1 evaluation against the record's 2"
     )
     assert found["MountainCar-cont/sac-s3"].verdict == "differs"
+
+
+def test_digests_are_compared_where_both_records_have_one(tmp_path: Path) -> None:
+    """Two datasets of the same size, episodes and coverage can still be two datasets.
+
+    Records made since 2026-12-25 carry their dataset's digest; one made before has none,
+    and is compared by its outcomes alone.
+    """
+    scratch, committed = tmp_path / "scratch", tmp_path / "committed"
+    for seed in range(4):
+        _record(scratch, f"pps-s{seed}", **MADE, dataset_sha256="ab" * 32)
+    _record(committed, "pps-s0", **MADE, dataset_sha256="ab" * 32)
+    _record(committed, "pps-s1", **MADE, dataset_sha256="cd" * 32)
+    _record(committed, "pps-s2", **MADE)  # made before digests were recorded
+    _record(
+        committed,
+        "pps-s3",
+        **{**MADE, "coverage": 11.0},
+        replaced=[{**MADE, "dataset_sha256": "cd" * 32}],  # not this dataset either
+    )
+    found = {c.cell: c for c in compare(scratch, committed)}
+    verdicts = [found[f"Acrobot-cont/pps-s{s}"].verdict for s in range(4)]
+    assert verdicts == ["as recorded", "differs", "as recorded", "differs"]
+    assert found["Acrobot-cont/pps-s1"].line() == (
+        "Acrobot-cont/pps-s1: differs (coverage 12.50 %, 7 episodes, 8 tree nodes, another "
+        "dataset digest; the record: coverage 12.50 %, 7 episodes, 8 tree nodes; the record "
+        "was made on a CPU not recorded)"
+    )
+    assert found["Acrobot-cont/pps-s3"].digest == ""  # its coverage differs already

@@ -295,10 +295,12 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
             "episodes": 1,
             "coverage": 99.5,
             "tree_nodes": made["tree_nodes"],
+            "dataset_sha256": made["dataset_sha256"],
             "wall_s": made["wall_s"],
             "host": {"cpu_model": "elsewhere"},
         }
     ]
+    assert re.fullmatch("[0-9a-f]{64}", remade["dataset_sha256"])
     assert pps_curve.read_bytes() == old_pps
 
     # A DDPG or SAC run can give its record's coverage with another online curve (the
@@ -1178,6 +1180,13 @@ def test_a_record_that_matches_but_for_timing_and_history_is_kept():
     assert not _same_but_timing(earlier, {**made, "coverage": 10.6})
     assert not _same_but_timing(None, made)
     assert replaced_summary({**earlier, "curve": None, "env": "x"}) == made
+    # a new record names its dataset's digest; one made before digests has none and is
+    # kept (its dataset's digest was never taken), one with another digest is not
+    digest = {"dataset_sha256": "ab" * 32}
+    assert _same_but_timing(earlier, {**made, **digest})
+    assert _same_but_timing({**earlier, **digest}, {**made, **digest})
+    assert not _same_but_timing({**earlier, "dataset_sha256": "cd" * 32}, {**made, **digest})
+    assert replaced_summary({**made, **digest}) == {**made, **digest}
 
 
 def test_run_cell_leaves_its_traceback(tmp_path):
@@ -1448,3 +1457,44 @@ def test_a_dataset_of_another_coverage_than_its_record_counts_as_missing(tmp_pat
     assert missing_datasets(SMOKE, [offline], tmp_path) == [collect]
     assert not missing_datasets(SMOKE, [offline])  # without an out dir, by size alone
     assert not dataset_ready(ds_id, n + 1)  # another size
+
+
+def test_a_dataset_of_another_digest_than_its_record_counts_as_missing(tmp_path):
+    """Size and coverage as recorded, but another dataset: re-collect it.
+
+    The car's seed-2 DDPG came out on the eleventh machine at its record's coverage to
+    the last digit from another run (docs/reproduction.md); a record's digest tells.
+    """
+    import minari
+
+    from baselines.grid.cells import dataset_id
+    from baselines.grid.workers import (
+        DIGEST_KEY,
+        dataset_ready,
+        missing_datasets,
+        recorded_digest,
+    )
+    from pps_explore.data import dataset_digest
+    from tests.helpers import write_pendulum_dataset
+
+    offline = Cell("offline", "DoubleIntegrator", "sac", 0, "d3rlpy-sac")
+    collect = offline.collect_cell()
+    ds_id = dataset_id(SMOKE, collect.env, collect.collector, collect.seed)
+    n = SMOKE.collect_steps
+    write_pendulum_dataset(ds_id, [n], [], seed=0, metadata={"coverage": 10.95})
+    digest = dataset_digest(minari.load_dataset(ds_id))
+    record = collect_json_path(tmp_path, collect)
+    record.parent.mkdir(parents=True)
+    record.write_text(json.dumps({"coverage": 10.95, DIGEST_KEY: digest}))
+
+    assert recorded_digest(tmp_path, collect) == digest
+    assert dataset_ready(ds_id, n, 10.95, digest)
+    assert not missing_datasets(SMOKE, [offline], tmp_path)
+    minari.delete_dataset(ds_id)
+    write_pendulum_dataset(ds_id, [n], [], seed=1, metadata={"coverage": 10.95})  # another run
+    assert dataset_ready(ds_id, n, 10.95)  # size and coverage cannot tell
+    assert not dataset_ready(ds_id, n, 10.95, digest)
+    assert missing_datasets(SMOKE, [offline], tmp_path) == [collect]
+    record.write_text(json.dumps({"coverage": 10.95}))  # a record made before digests
+    assert recorded_digest(tmp_path, collect) is None
+    assert not missing_datasets(SMOKE, [offline], tmp_path)
