@@ -1508,11 +1508,16 @@ def seed_list_text(wanted: SeedList) -> str:
 
 
 def seeds_count_text(counts: list[int]) -> str:
-    """How many seeds the envs have, in words: ``three to eight seeds``, ``one seed``."""
+    """How many seeds the envs have, in words: ``three to eight seeds``, ``one seed``.
+
+    Two counts next to each other read ``eight or nine seeds``.
+    """
     low, high = min(counts), max(counts)
     assert 0 <= low and high < len(COUNT_WORDS), counts
     if low == high:
         return "no seed" if low == 0 else f"{COUNT_WORDS[low]} seed{'' if low == 1 else 's'}"
+    if low and high == low + 1:
+        return f"{COUNT_WORDS[low]} or {COUNT_WORDS[high]} seeds"
     return f"{'zero' if low == 0 else COUNT_WORDS[low]} to {COUNT_WORDS[high]} seeds"
 
 
@@ -1548,6 +1553,7 @@ def test_seeds_count_text_gives_the_fewest_and_the_most_seeds_in_words() -> None
     assert seeds_count_text([3, 8, 5, 4]) == "three to eight seeds"
     assert seeds_count_text([9, 9]) == "nine seeds" and seeds_count_text([1]) == "one seed"
     assert seeds_count_text([0, 2]) == "zero to two seeds" and seeds_count_text([0]) == "no seed"
+    assert seeds_count_text([8, 9, 8]) == "eight or nine seeds"
 
 
 def test_seeds_text_says_the_common_list_first_and_the_others_by_env() -> None:
