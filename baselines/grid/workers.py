@@ -169,7 +169,8 @@ def _collect(
     """Run one collect cell and write its JSON (always replaces its dataset).
 
     ``progress`` hears of its env steps as the phase ``phase``. A record already there
-    is kept where the collection made what it says (wall time and host aside), and
+    is kept where the collection made what it says (wall time and host aside), with the
+    online curve's provenance sidecar as it was (it names the run that made them), and
     replaced, its summary kept in ``replaced``, where it did not: another size or
     coverage, or for DDPG and SAC another online curve than the one the record names
     (the returned summary then says ``curve_changed``), as a run on another kind of CPU
@@ -196,6 +197,7 @@ def _collect(
         "config": preset.config(),
     }
     curve_changed = False  # a PPS cell has no online curve
+    side, side_before = None, None  # nor its provenance sidecar
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if cell.collector in PPS_SAMPLERS:
@@ -229,12 +231,15 @@ def _collect(
                 SB2_DDPG_POLICY_KWARGS,
                 collect,
             )
+            from baselines.curves import sidecar_path
 
             curve = direct_curve_path(out, cell)
             # the online curve the record was made with: a run can give another one at the
             # record's coverage (the car's DDPG never leaves the valley floor), and that
             # curve is then not the record's
             before = curve.read_bytes() if curve.is_file() else None
+            side = sidecar_path(curve)
+            side_before = side.read_text() if side.is_file() else None
             if cell.collector not in SB3_COLLECTORS:
                 raise ValueError(
                     f"unknown collector {cell.collector!r}: use one of {', '.join(ALL_COLLECTORS)}"
@@ -272,6 +277,10 @@ def _collect(
         if old is not None:
             result["replaced"] = [*old.get("replaced", []), replaced_summary(old)]
         atomic_write_json(path, result)
+    elif side is not None and side_before is not None:
+        # the same dataset and online curve: the curve's sidecar goes on naming the run
+        # that made them (its wall time, host and commit), as the kept record does
+        atomic_write_text(side, side_before)
     return {**result, "curve_changed": True} if curve_changed and old is not None else result
 
 

@@ -334,8 +334,10 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     }
     assert "curve_changed" not in remade  # said by the run, not kept in the record
     assert curve.read_bytes() == old_curve
-    # and the same run again, on another fresh root, keeps that record as it is
-    kept = sac_record.read_bytes()
+    # and the same run again, on another fresh root, keeps that record as it is, and the
+    # curve's sidecar, which names the run that made it (its wall time, host, commit)
+    kept, side = sac_record.read_bytes(), direct.with_suffix(".json")
+    side_kept = side.read_bytes()
     curve.unlink()
     seventh = _run(
         out, "--workers", "1", "--no-figures", "--stage", "offline", root=tmp_path / "fresh-4"
@@ -343,6 +345,7 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     assert seventh.returncode == 0, seventh.stderr
     assert "warning" not in seventh.stderr
     assert sac_record.read_bytes() == kept and direct.read_bytes() == true_direct
+    assert side.read_bytes() == side_kept
 
 
 @pytest.mark.parametrize(
