@@ -16,6 +16,10 @@ other one, two numbers over every pair of seeds:
   ``n`` and ``m`` seeds it can be no smaller than ``2 / C(n + m, n)``: 0.1 with three
   seeds a side, so the quick preset can never reach 0.05, however far apart its seeds
   are.
+- :func:`holm_adjusted`: a table of those p-values, one per env and method, is many
+  tests at once; Holm's step-down adjustment of them bounds the chance that any of the
+  differences an adjusted ``p`` below a level shows is chance (the family-wise error
+  rate) at that level, without assuming the tests independent.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.stats import rankdata
 
-__all__ = ["EXACT_LIMIT", "probability_of_improvement", "rank_sum_p_value"]
+__all__ = ["EXACT_LIMIT", "holm_adjusted", "probability_of_improvement", "rank_sum_p_value"]
 
 EXACT_LIMIT = 200_000
 """The most splits :func:`rank_sum_p_value` enumerates (``C(20, 10)`` is 184,756: ten
@@ -98,3 +102,26 @@ def rank_sum_p_value(first: Sequence[float], second: Sequence[float]) -> float:
         return 1.0
     z = observed / 2 / math.sqrt(variance)
     return float(math.erfc(z / math.sqrt(2)))
+
+
+def holm_adjusted(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjustment of a family of p-values, in the order given.
+
+    Sorted ascending, the ``i``-th smallest (from 0) is multiplied by ``k - i`` for ``k``
+    p-values, capped at 1, and each adjusted value is the largest of those up to its own
+    (so the order of the adjusted values is the order of the raw ones). A hypothesis is
+    rejected at level ``alpha`` by Holm's procedure exactly when its adjusted value is at
+    most ``alpha`` (Holm, 1979; ``statsmodels``' ``multipletests(method="holm")``).
+
+    Raises:
+        ValueError: a p-value is NaN or outside [0, 1].
+    """
+    values = [float(p) for p in p_values]
+    if any(not 0.0 <= p <= 1.0 for p in values):  # NaN fails both comparisons
+        raise ValueError(f"p-values must be in [0, 1], got {values}")
+    adjusted = [0.0] * len(values)
+    running = 0.0
+    for rank, index in enumerate(sorted(range(len(values)), key=values.__getitem__)):
+        running = max(running, min(1.0, (len(values) - rank) * values[index]))
+        adjusted[index] = running
+    return adjusted

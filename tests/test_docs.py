@@ -632,8 +632,9 @@ QUOTED_TABLES = (
 _NUMBER_TEXT = r"-?\d+(?:\.\d+)?"
 """A number as the results tables print it (a sign, digits, maybe a decimal part)."""
 
-_PROSE_NUMBER = rf"-?\d{{1,3}}(?:,\d{{3}})+|{_NUMBER_TEXT}"
-"""A number as prose writes it: a step count with thousands commas (``30,000``) too."""
+_PROSE_NUMBER = rf"-?\d{{1,3}}(?:,\d{{3}})+|{_NUMBER_TEXT}(?:e-\d+)?"
+"""A number as prose writes it: a step count with thousands commas (``30,000``) too, and a
+small p-value as the tables print it (``8.7e-05``)."""
 
 _PAST_CELL = re.compile(r"(?P<count>\d+)/\d+(?: from (?P<first>[\d,]+))?")
 """A cell of the past-threshold table: ``35/41 from 30,000``, or ``0/41``."""
@@ -649,9 +650,10 @@ class QuotedMedians:
     table; for a :class:`Gap`, the difference of two such medians; for a :class:`Final`,
     one seed's value in the "By seed" table; for a :class:`Extreme`, the lowest or highest
     of a row's values there; for a :class:`Past`, one seed's count (or first step) in the
-    table of evaluations past the reward threshold. The phrase must
-    appear in the section under ``heading``, line breaks and spaces in it counting as any
-    whitespace, so that
+    table of evaluations past the reward threshold; for an :class:`Improvement` or a
+    :class:`Holm`, a cell of the improvement table or of the adjusted table after it. The
+    phrase must appear in the section under ``heading``, line breaks and spaces in it
+    counting as any whitespace, so that
     a grid run that moves a number fails until the prose says the new one (which
     ``python -m tests.sync_quoted_tables`` writes in).
     """
@@ -661,7 +663,7 @@ class QuotedMedians:
     template: str
     results: str
     table: str
-    cells: tuple[tuple[str, str] | Gap | Final | Extreme | Past | Improvement, ...]
+    cells: tuple[tuple[str, str] | QuotedCell, ...]
 
 
 @dataclass(frozen=True)
@@ -727,15 +729,30 @@ class Improvement:
     p: bool = False
 
 
+@dataclass(frozen=True)
+class Holm:
+    """PPS against one method on one env: its ``p`` adjusted with the table's others.
+
+    The table after a results file's improvement table (Holm's step-down over all its
+    p-values, ``baselines.improvement.holm_adjusted``): ``0.103`` of PPS against online
+    SAC on the double integrator, whose own ``p`` is 0.015.
+    """
+
+    env: str
+    method: str
+
+
+QuotedCell = Gap | Final | Extreme | Past | Improvement | Holm
+"""What a ``{}`` of a :class:`QuotedMedians` names, but for a summary table's ``(row,
+column)``."""
+
 _IMPROVEMENT_CELL = re.compile(r"(?P<chance>\d\.\d\d) \(p (?P<p>[^)]+)\)")
 """A cell of an improvement table: ``0.75 (p 0.029)``."""
 
 _DI, _ARM, _ACRO, _CAR = "1D Double Integrator", "2-Link Planar Arm", "Acrobot", "Mountain Car"
 
 
-def _q2_returns(
-    template: str, cells: tuple[tuple[str, str] | Gap | Final | Extreme | Past | Improvement, ...]
-) -> QuotedMedians:
+def _q2_returns(template: str, cells: tuple[tuple[str, str] | QuotedCell, ...]) -> QuotedMedians:
     """A phrase of docs/reproduction.md's Q2 section quoting the paper preset's returns.md."""
     return QuotedMedians("docs/reproduction.md", _Q2, template, "paper", "returns.md", cells)
 
@@ -746,6 +763,14 @@ def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
 
 
 QUOTED_MEDIANS = (
+    QuotedMedians(
+        "docs/reproduction.md",
+        "## Paper preset",
+        "`coverage.md`, p is {} against the Acrobot's DDPG and {} against the",
+        "paper",
+        "coverage.md",
+        (Holm(_ACRO, "DDPG"), Holm(_ACRO, "SAC")),
+    ),
     QuotedMedians(
         "docs/planner.md",
         "### Measured against uniform sampling",
@@ -1218,6 +1243,14 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
         ),
         {},
     )
+    holm = next(  # after it: the same p-values, adjusted together
+        (
+            {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
+            for t in tables
+            if len(t[0]) > 1 and t[0][1].startswith("Holm p, ")
+        ),
+        {},
+    )
 
     def median(row: str, column: str) -> str:
         m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))
@@ -1253,6 +1286,12 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
             m = _IMPROVEMENT_CELL.fullmatch(found)
             assert m, f"{rel(source)}: no PPS against {cell.method} on {cell.env}"
             texts.append(m["p"] if cell.p else m["chance"])
+        elif isinstance(cell, Holm):
+            found = holm.get(cell.env, {}).get(f"Holm p, {cell.method}", "")
+            assert re.fullmatch(rf"{_NUMBER_TEXT}(?:e-\d+)?", found), (
+                f"{rel(source)}: no adjusted p of PPS against {cell.method} on {cell.env}"
+            )
+            texts.append(found)
         else:
             texts.append(median(*cell))
     return texts

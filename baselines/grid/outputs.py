@@ -26,7 +26,7 @@ from baselines.grid.presets import (
     TABLE_COLUMNS,
     Preset,
 )
-from baselines.improvement import probability_of_improvement, rank_sum_p_value
+from baselines.improvement import holm_adjusted, probability_of_improvement, rank_sum_p_value
 from baselines.plots import FEW_SEEDS, few_seeds_label, reward_threshold, row_return
 
 __all__ = [
@@ -207,7 +207,8 @@ def _improvement_lines(
     over the name's (each seed's ``subject``), and :func:`rank_sum_p_value`; ``-`` where
     either has no seed on that env. ``titles``: the first column's and the names' (env
     and method, or collector). No table (``[]``) where PPS has no value anywhere or
-    nothing to be compared with.
+    nothing to be compared with. Where the table has more than one p-value, a second
+    table gives each adjusted for all of them (:func:`holm_adjusted`).
     """
     others = [n for n in names if n != REFERENCE and any((e, n) in values for e in envs)]
     rows = [env for env in envs if values.get((env, REFERENCE))]
@@ -223,12 +224,13 @@ def _improvement_lines(
         "0.5 is no difference, 1 every pair won by PPS. `p`: the two-sided p-value of the "
         "rank-sum test of no difference, exact (every split of the pooled seeds, ties at "
         "mid-ranks; twice the smaller tail), not corrected for the table's many "
-        "comparisons; with `n` and `m` seeds it cannot be below 2/C(n+m, n), 0.1 at three "
-        "seeds a side. `-`: a side not run.",
+        "comparisons (the table after it is); with `n` and `m` seeds it cannot be below "
+        "2/C(n+m, n), 0.1 at three seeds a side. `-`: a side not run.",
         "",
         f"| {titles[0]} | " + " | ".join(f"P(PPS > {n})" for n in others) + " |",
         "|" + "---|" * (len(others) + 1),
     ]
+    p_values: dict[tuple[str, str], float] = {}
     for env in rows:
         ours = list(values[(env, REFERENCE)].values())
         cells = []
@@ -238,8 +240,23 @@ def _improvement_lines(
                 cells.append("-")
                 continue
             chance = probability_of_improvement(ours, theirs)
-            p_value = rank_sum_p_value(ours, theirs)
-            cells.append(f"{chance:.2f} (p {_p_text(p_value)})")
+            p_values[(env, name)] = rank_sum_p_value(ours, theirs)
+            cells.append(f"{chance:.2f} (p {_p_text(p_values[(env, name)])})")
+        lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
+    if len(p_values) < 2:
+        return lines
+    adjusted = dict(zip(p_values, holm_adjusted(list(p_values.values())), strict=True))
+    lines += [
+        "",
+        f"The table's {len(p_values)} p-values adjusted together (Holm's step-down: the "
+        "chance that any of the differences whose adjusted `p` is below a level is chance "
+        "is at most that level, however the tests depend on each other):",
+        "",
+        f"| {titles[0]} | " + " | ".join(f"Holm p, {n}" for n in others) + " |",
+        "|" + "---|" * (len(others) + 1),
+    ]
+    for env in rows:
+        cells = [_p_text(adjusted[(env, n)]) if (env, n) in adjusted else "-" for n in others]
         lines.append(f"| {ENV_TITLES.get(env, env)} | " + " | ".join(cells) + " |")
     return lines
 

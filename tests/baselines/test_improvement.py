@@ -100,3 +100,46 @@ def test_bad_input_is_refused(bad: tuple[list[float], list[float]]) -> None:
         probability_of_improvement(*bad)
     with pytest.raises(ValueError, match="need at least one|NaN"):
         rank_sum_p_value(*bad)
+
+
+def _holm_rejects(p_values: list[float], alpha: float) -> set[int]:
+    """Holm's procedure as he states it, to check the adjusted values against.
+
+    Step down the sorted p-values, stop at the first one above ``alpha / (k - i)``,
+    reject every one before it.
+    """
+    order = sorted(range(len(p_values)), key=lambda i: p_values[i])
+    rejected: set[int] = set()
+    for step, index in enumerate(order):
+        if p_values[index] > alpha / (len(p_values) - step):
+            break
+        rejected.add(index)
+    return rejected
+
+
+def test_holm_adjusted_values_by_hand() -> None:
+    # sorted: 0.005 x 4 = 0.02, 0.01 x 3 = 0.03, 0.03 x 2 = 0.06, 0.04 x 1 -> max 0.06
+    got = improvement.holm_adjusted([0.01, 0.04, 0.03, 0.005])
+    assert got == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert improvement.holm_adjusted([0.4]) == [0.4] and improvement.holm_adjusted([]) == []
+    assert improvement.holm_adjusted([0.6, 0.7]) == [1.0, 1.0]  # capped
+    for bad in ([0.5, float("nan")], [1.5], [-0.1]):
+        with pytest.raises(ValueError, match=r"p-values must be in \[0, 1\]"):
+            improvement.holm_adjusted(bad)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_holm_adjusted_rejects_what_the_step_down_procedure_rejects(seed: int) -> None:
+    """An adjusted p at most alpha is a rejection by Holm's procedure at alpha.
+
+    And only that, at every level below 1, the adjusted values themselves included (the
+    edge cases; at 1 every capped value is "rejected", as with any adjustment that caps).
+    """
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 17))
+    p_values = list(rng.choice([0.001, 0.002, 0.01, 0.02, 0.05, 0.2, 1.0], size=k))
+    p_values += list(rng.uniform(0, 0.2, size=k))  # ties among the first k, then none
+    adjusted = improvement.holm_adjusted(p_values)
+    for alpha in (*np.linspace(0.0, 0.99, 100), *(a for a in adjusted if a < 1.0)):
+        by_value = {i for i, a in enumerate(adjusted) if a <= alpha}
+        assert by_value == _holm_rejects(p_values, alpha), alpha

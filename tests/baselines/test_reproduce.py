@@ -1313,7 +1313,12 @@ def test_improvement_tables_compare_pps_with_each_other_method_over_pairs_of_see
         "| env | P(PPS > DDPG) | P(PPS > SAC(D_SAC)) |",
         "| 1D Double Integrator | 0.75 (p 0.400) | 1.00 (p 0.133) |",  # 9 of 12; 2/C(6, 2)
         "| 2-Link Planar Arm | - | - |",
+        # Holm over the two: 2 x 0.133 = 0.267, then max(0.267, 1 x 0.400)
+        "| env | Holm p, DDPG | Holm p, SAC(D_SAC) |",
+        "| 1D Double Integrator | 0.400 | 0.267 |",
+        "| 2-Link Planar Arm | - | - |",
     ]
+    assert "The table's 2 p-values adjusted together (Holm's step-down" in table
     records = [
         {"env": "Acrobot-cont", "collector": c, "seed": s, "coverage": v, "steps": 100_000}
         for c, values in {"pps": [12.0, 12.0, 11.0], "ddpg": [12.0, 2.0, 16.5, 0.1]}.items()
@@ -1330,6 +1335,7 @@ def test_improvement_tables_compare_pps_with_each_other_method_over_pairs_of_see
     ).pvalue
     assert f"{p_tied:.3f}" == "0.914"
     assert lines == ["| Environment | P(PPS > DDPG) |", "| Acrobot | 0.58 (p 0.914) |"]
+    assert "Holm" not in cov  # one p-value: nothing to adjust it for
     assert "PPS against" not in returns_markdown(
         [r for r in rows if r["method"] != "PPS"], PRESETS["paper"]
     )
