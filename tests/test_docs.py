@@ -763,6 +763,21 @@ def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
 
 
 QUOTED_MEDIANS = (
+    _q2_returns(
+        "online DDPG and SAC(D_DDPG) on the double integrator (p {} and {}) and on the arm ({}"
+        " and {}) and over every method on the car ({} to {}); its lead over online SAC on the"
+        " double integrator ({}) and its lag behind online SAC on the arm ({}) do not.",
+        (
+            Holm(_DI, "DDPG"),
+            Holm(_DI, "SAC(D_DDPG)"),
+            Holm(_ARM, "DDPG"),
+            Holm(_ARM, "SAC(D_DDPG)"),
+            Holm(_CAR, "DDPG"),
+            Holm(_CAR, "SAC(D_SAC)"),
+            Holm(_DI, "SAC"),
+            Holm(_ARM, "SAC"),
+        ),
+    ),
     QuotedMedians(
         "docs/reproduction.md",
         "## Paper preset",
@@ -1010,7 +1025,7 @@ QUOTED_MEDIANS = (
         "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
         " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
         " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
-        " the median of its eight seeds, is {} below PPS's ten, the double integrator's best"
+        " the median of its nine seeds, is {} below PPS's ten, the double integrator's best"
         " median",
         (
             Final(_DI, "SAC(D_DDPG)", 9),
@@ -1049,13 +1064,15 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "ahead of it at seeds 0, 3, 6 and 7 ({} against {}, {} against {}, {} against {}, {}"
-        " against {}), and {} above it by the median",
+        "ahead of it at seeds 0, 3, 5, 6 and 7 ({} against {}, {} against {}, {} against {},"
+        " {} against {}, {} against {}), and {} above it by the median",
         (
             Final(_DI, "PPS", 0),
             Final(_DI, "SAC(D_SAC)", 0),
             Final(_DI, "PPS", 3),
             Final(_DI, "SAC(D_SAC)", 3),
+            Final(_DI, "PPS", 5),
+            Final(_DI, "SAC(D_SAC)", 5),
             Final(_DI, "PPS", 6),
             Final(_DI, "SAC(D_SAC)", 6),
             Final(_DI, "PPS", 7),
