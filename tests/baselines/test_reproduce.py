@@ -612,7 +612,8 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     (out / "preset.json").write_text(json.dumps(preset.config()))
     ready = {dataset_id(preset, "DoubleIntegrator", "pps", 1)}
     monkeypatch.setattr(
-        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: ds_id in ready
+        "baselines.grid.workers.dataset_ready",
+        lambda ds_id, steps, coverage=None, digest=None: ds_id in ready,
     )
     secs = {c: cell_seconds(preset, c) for c in collect + offline}
 
@@ -689,9 +690,7 @@ def test_describe_progress_at_the_pace_of_finished_cells(tmp_path, monkeypatch):
     out = tmp_path / "out"
     (out / "preset.json").parent.mkdir(parents=True)
     (out / "preset.json").write_text(json.dumps(preset.config()))
-    monkeypatch.setattr(
-        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: False
-    )
+    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda *_: False)
     pps0, pps1, sac0, sac1 = (
         Cell("collect", "DoubleIntegrator", "pps", 0),
         Cell("collect", "DoubleIntegrator", "pps", 1),
@@ -767,9 +766,7 @@ def test_describe_progress_on_this_host(tmp_path, monkeypatch):
     out = tmp_path / "out"
     (out / "preset.json").parent.mkdir(parents=True)
     (out / "preset.json").write_text(json.dumps(preset.config()))
-    monkeypatch.setattr(
-        "baselines.grid.workers.dataset_ready", lambda ds_id, steps, coverage=None: False
-    )
+    monkeypatch.setattr("baselines.grid.workers.dataset_ready", lambda *_: False)
     here = {"cpu_model": "Here CPU", "cpu_vector_flags": ["avx2"], "cpu_count": 2}
     other = {**here, "cpu_vector_flags": ["avx2", "avx512f"]}  # another kind of machine
     pps0, pps1, pps2, sac0, sac1, sac2 = (
