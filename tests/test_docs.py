@@ -1252,22 +1252,20 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
     seeds = by_seed(tables[1])
     past_tables = markdown_tables(section_lines(source, "## Past the reward threshold"))
     past = by_seed(past_tables[0]) if past_tables else {}  # returns.md only
-    improvement = next(  # the last table: PPS against each other method
-        (
-            {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
-            for t in tables
-            if len(t[0]) > 1 and t[0][1].startswith("P(PPS > ")
-        ),
-        {},
-    )
-    holm = next(  # after it: the same p-values, adjusted together
-        (
-            {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
-            for t in tables
-            if len(t[0]) > 1 and t[0][1].startswith("Holm p, ")
-        ),
-        {},
-    )
+
+    def by_env(header: str) -> dict[str, dict[str, str]]:
+        """The first table whose second column's title starts with ``header``, by env."""
+        return next(
+            (
+                {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
+                for t in tables
+                if len(t[0]) > 1 and t[0][1].startswith(header)
+            ),
+            {},
+        )
+
+    improvement = by_env("P(PPS > ")  # the improvement table: PPS against each other method
+    holm = by_env("Holm p, ")  # after it: the same p-values, adjusted together
 
     def median(row: str, column: str) -> str:
         m = re.match(_NUMBER_TEXT, rows[row][column].replace("**", ""))

@@ -363,19 +363,16 @@ def offline_stage(
         for cell, result in results.items():
             before = (old.get(cell) or {}).get("coverage")
             if before is not None and before != result.get("coverage"):
-                print(
-                    f"{PROG}: warning: {cell.label} gave coverage {result.get('coverage')} "
-                    f"this time, {before} before (made on another kind of CPU? "
-                    "docs/getting-started.md)",
-                    file=sys.stderr,
-                )
+                change = f"coverage {result.get('coverage')} this time, {before} before"
             elif result.get("curve_changed"):
-                print(
-                    f"{PROG}: warning: {cell.label} gave another online curve this time, at "
-                    f"its record's coverage {before} (made on another kind of CPU? "
-                    "docs/getting-started.md)",
-                    file=sys.stderr,
-                )
+                change = f"another online curve this time, at its record's coverage {before}"
+            else:
+                continue
+            print(
+                f"{PROG}: warning: {cell.label} gave {change} (made on another kind of CPU? "
+                "docs/getting-started.md)",
+                file=sys.stderr,
+            )
         lost = {f["cell"] for f in sub.failures}
         for cell in [c for c in runnable if c.collect_cell().label in lost]:
             runnable.remove(cell)

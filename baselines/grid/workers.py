@@ -121,22 +121,29 @@ def dataset_ready(
         return False
 
 
-def _collect_record(out: Path | None, cell: Cell) -> dict[str, Any]:
-    """The committed record of collect cell ``cell`` in ``out`` (``{}`` if none)."""
+def _recorded_dataset(out: Path | None, cell: Cell) -> tuple[float | None, str | None]:
+    """The record's coverage and :data:`DIGEST_KEY`, what :func:`dataset_ready` takes.
+
+    From one read of the record of collect cell ``cell`` in ``out``; each ``None`` where
+    it has none.
+    """
     record = read_json(collect_json_path(out, cell)) if out is not None else None
-    return record if isinstance(record, dict) else {}
+    record = record if isinstance(record, dict) else {}
+    coverage, digest = record.get("coverage"), record.get(DIGEST_KEY)
+    return (
+        float(coverage) if isinstance(coverage, (int, float)) else None,
+        digest if isinstance(digest, str) and digest else None,
+    )
 
 
 def recorded_coverage(out: Path | None, cell: Cell) -> float | None:
     """The coverage the committed record of collect cell ``cell`` in ``out`` says, if any."""
-    value = _collect_record(out, cell).get("coverage")
-    return float(value) if isinstance(value, (int, float)) else None
+    return _recorded_dataset(out, cell)[0]
 
 
 def recorded_digest(out: Path | None, cell: Cell) -> str | None:
     """The :data:`DIGEST_KEY` of the record of collect cell ``cell`` in ``out``, if any."""
-    value = _collect_record(out, cell).get(DIGEST_KEY)
-    return value if isinstance(value, str) and value else None
+    return _recorded_dataset(out, cell)[1]
 
 
 def missing_datasets(preset: Preset, cells: Sequence[Cell], out: Path | None = None) -> list[Cell]:
@@ -153,8 +160,7 @@ def missing_datasets(preset: Preset, cells: Sequence[Cell], out: Path | None = N
         if not dataset_ready(
             dataset_id(preset, c.env, c.collector, c.seed),
             preset.collect_steps,
-            recorded_coverage(out, c),
-            recorded_digest(out, c),
+            *_recorded_dataset(out, c),
         )
     ]
 
@@ -336,9 +342,7 @@ def _offline(preset: Preset, cell: Cell, out: Path, progress: ProgressWriter) ->
     ds_id = dataset_id(preset, cell.env, cell.collector, cell.seed)
     recollected = False
     collect = cell.collect_cell()
-    if not dataset_ready(
-        ds_id, preset.collect_steps, recorded_coverage(out, collect), recorded_digest(out, collect)
-    ):
+    if not dataset_ready(ds_id, preset.collect_steps, *_recorded_dataset(out, collect)):
         _collect(preset, collect, out, progress, "re-collecting its dataset")
         recollected = True
     progress.start("training", preset.offline_steps, "updates")
