@@ -1389,6 +1389,60 @@ def test_gap_final_and_past_agree_with_the_committed_curves() -> None:
     assert median_texts(counted) == [str(len(past)), f"{past[0]:,}"]
 
 
+def holm_table(results: str, table: str) -> dict[tuple[str, str], float]:
+    """The adjusted p-values of ``results/<results>/<table>``'s Holm table, by (env, method)."""
+    source, tables = results_tables(results, table)
+    holm = next((t for t in tables if len(t[0]) > 1 and t[0][1].startswith("Holm p, ")), None)
+    assert holm, f"{rel(source)} has no Holm table"
+    return {
+        (row[0], head.removeprefix("Holm p, ")): float(cell)
+        for row in holm[1:]
+        for head, cell in zip(holm[0][1:], row[1:], strict=True)
+    }
+
+
+_Q2_HOLM_BELOW = frozenset(
+    {(_DI, "DDPG"), (_DI, "SAC(D_DDPG)"), (_ARM, "DDPG"), (_ARM, "SAC(D_DDPG)")}
+    | {(_CAR, method) for method in ("DDPG", "SAC", "SAC(D_DDPG)", "SAC(D_SAC)")}
+)
+"""The comparisons that docs/reproduction.md's Holm paragraph of Q2 says stay below 0.05."""
+
+
+def test_holm_paragraphs_say_which_comparisons_stay_below_005() -> None:
+    """The words around the quoted adjusted p-values (see ``QUOTED_MEDIANS``) hold.
+
+    The Q2 paragraph says which of the sixteen comparisons stay below 0.05 after Holm's
+    adjustment, that they are PPS's leads, and gives the car's as a range from the
+    DDPG column to the SAC(D_SAC) one; the Q1 sentence says every adjusted p but the
+    Acrobot's against DDPG is the one it quotes for the Acrobot's SAC.
+    """
+    returns = holm_table("paper", "returns.md")
+    assert len(returns) == 16, "the Q2 paragraph says the table has sixteen comparisons"
+    below = {key for key, p in returns.items() if p < 0.05}
+    assert below == _Q2_HOLM_BELOW, (
+        f"returns.md's adjusted p is below 0.05 for {sorted(below)}, the Q2 paragraph of "
+        f"docs/reproduction.md names {sorted(_Q2_HOLM_BELOW)}: update it and _Q2_HOLM_BELOW"
+    )
+    _, tables = results_tables("paper", "returns.md")
+    chances = {
+        (row[0], head.removeprefix("P(PPS > ").removesuffix(")")): float(m["chance"])
+        for t in tables
+        if len(t[0]) > 1 and t[0][1].startswith("P(PPS > ")
+        for row in t[1:]
+        for head, cell in zip(t[0][1:], row[1:], strict=True)
+        if (m := _IMPROVEMENT_CELL.fullmatch(cell))
+    }
+    assert all(chances[key] > 0.5 for key in below), "the paragraph calls each of them a lead"
+    assert chances[(_DI, "SAC")] > 0.5 > chances[(_ARM, "SAC")], (
+        "a lead on the DI, a lag on the arm"
+    )
+    car = [p for (env, _), p in returns.items() if env == _CAR]
+    assert (returns[(_CAR, "DDPG")], returns[(_CAR, "SAC(D_SAC)")]) == (min(car), max(car))
+    coverage = holm_table("paper", "coverage.md")
+    others = {p for key, p in coverage.items() if key != (_ACRO, "DDPG")}
+    assert others == {coverage[(_ACRO, "SAC")]}, "coverage.md's adjusted p-values differ"
+
+
 @dataclass(frozen=True)
 class SeedList:
     """One seed list a sentence gives: the seeds (by env) that the methods have run, or not.
