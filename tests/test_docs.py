@@ -1025,7 +1025,7 @@ QUOTED_MEDIANS = (
         "(34 of 41; 141.6 at 30,000, 17.2 and 0.5 to 1.2 before) and ends at {}, the one"
         " SAC(D_DDPG) seed on the double integrator past the near goal, and SAC(D_SAC) is above"
         " 200 from 20,000 updates on (37 of 41) and ends at {} too. So SAC(D_SAC), at {} by"
-        " the median of its nine seeds, is {} below PPS's ten, the double integrator's best"
+        " the median of its ten seeds, is {} below PPS's ten, the double integrator's best"
         " median",
         (
             Final(_DI, "SAC(D_DDPG)", 9),
@@ -1064,11 +1064,13 @@ QUOTED_MEDIANS = (
         ),
     ),
     _q2_returns(
-        "ahead of it at seeds 0, 3, 5, 6 and 7 ({} against {}, {} against {}, {} against {},"
-        " {} against {}, {} against {}), and {} above it by the median",
+        "ahead of it at seeds 0, 2, 3, 5, 6 and 7 ({} against {}, {} against {}, {} against {},"
+        " {} against {}, {} against {}, {} against {}), and {} above it by the median",
         (
             Final(_DI, "PPS", 0),
             Final(_DI, "SAC(D_SAC)", 0),
+            Final(_DI, "PPS", 2),
+            Final(_DI, "SAC(D_SAC)", 2),
             Final(_DI, "PPS", 3),
             Final(_DI, "SAC(D_SAC)", 3),
             Final(_DI, "PPS", 5),
