@@ -870,7 +870,7 @@ QUOTED_MEDIANS = (
     ),
     _q2_returns(
         "On the Acrobot it is ahead of online SAC (P {}, p {}), which reaches the goal on one "
-        "seed of ten (seed 9), and SAC(D_SAC) (P {}, p {}), which does on one seed of nine"
+        "seed of ten (seed 9), and SAC(D_SAC) (P {}, p {}), which does on one seed of ten"
         " (seed 9), and level with online DDPG (P {}, p {}) and SAC(D_DDPG) (P {}, p {})",
         (
             *_pair(_ACRO, "SAC"),
@@ -1443,6 +1443,30 @@ def test_holm_paragraphs_say_which_comparisons_stay_below_005() -> None:
     coverage = holm_table("paper", "coverage.md")
     others = {p for key, p in coverage.items() if key != (_ACRO, "DDPG")}
     assert others == {coverage[(_ACRO, "SAC")]}, "coverage.md's adjusted p-values differ"
+
+
+def test_noise_table_baseline_column_is_table_1s_seed_0() -> None:
+    """The DDPG noise table's first column gives each env's seed-0 DDPG coverage of Table 1.
+
+    A cell may add in parentheses what an earlier collection of that seed gave on another
+    machine (``9.1 (14.9)``); the number before it is the committed one.
+    """
+    page = REPO / "docs" / "reproduction.md"
+    tables = markdown_tables(section_lines(page, "### Why our DDPG"))
+    noise = next((t for t in tables if len(t[0]) > 1 and t[0][1].startswith("SB3 defaults")), None)
+    assert noise, f"{rel(page)}: no noise table under '### Why our DDPG'"
+    _, coverage = results_tables("paper", "coverage.md")
+    by_seed = {
+        tuple(row[:2]): dict(zip(coverage[1][0], row, strict=True)) for row in coverage[1][1:]
+    }
+    for row in noise[1:]:
+        m = re.fullmatch(rf"({_NUMBER_TEXT})(?: \({_NUMBER_TEXT}\))?", row[1])
+        assert m, f"{rel(page)}: noise table, {row[0]}: {row[1]!r} is no coverage"
+        committed = by_seed[(row[0], "DDPG")]["0"]
+        assert m[1] == committed, (
+            f"{rel(page)}: the noise table's {row[0]} baseline is {m[1]}, Table 1's seed-0 DDPG"
+            f" coverage {committed}"
+        )
 
 
 @dataclass(frozen=True)
