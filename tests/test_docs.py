@@ -1237,6 +1237,25 @@ QUOTED_MEDIANS = (
 )
 
 
+def table_titled(tables: list[list[list[str]]], header: str) -> list[list[str]] | None:
+    """The first of ``tables`` whose second column's title starts with ``header``."""
+    return next((t for t in tables if len(t[0]) > 1 and t[0][1].startswith(header)), None)
+
+
+def by_seed(table: list[list[str]]) -> dict[tuple[str, ...], dict[str, str]]:
+    """A by-seed table's rows, keyed by their (env, method) cells, as {column title: cell}."""
+    return {tuple(row[:2]): dict(zip(table[0], row, strict=True)) for row in table[1:]}
+
+
+def table_cells(table: list[list[str]]) -> dict[tuple[str, str], str]:
+    """Each cell of ``table`` past its first column, by (that row's first cell, its title)."""
+    return {
+        (row[0], title): cell
+        for row in table[1:]
+        for title, cell in zip(table[0][1:], row[1:], strict=True)
+    }
+
+
 def results_tables(results: str, table: str) -> tuple[Path, list[list[list[str]]]]:
     """The committed ``baselines/results/<results>/<table>`` and its Markdown tables."""
     source = REPO / "baselines" / "results" / results / table
@@ -1247,24 +1266,14 @@ def median_texts(quoted: QuotedMedians) -> list[str]:
     """The numbers ``quoted`` names, as its committed table prints them."""
     source, tables = results_tables(quoted.results, quoted.table)
     rows = {row[0]: dict(zip(tables[0][0], row, strict=True)) for row in tables[0][1:]}
-
-    def by_seed(table: list[list[str]]) -> dict[tuple[str, ...], dict[str, str]]:
-        return {tuple(row[:2]): dict(zip(table[0], row, strict=True)) for row in table[1:]}
-
     seeds = by_seed(tables[1])
     past_tables = markdown_tables(section_lines(source, "## Past the reward threshold"))
     past = by_seed(past_tables[0]) if past_tables else {}  # returns.md only
 
     def by_env(header: str) -> dict[str, dict[str, str]]:
         """The first table whose second column's title starts with ``header``, by env."""
-        return next(
-            (
-                {row[0]: dict(zip(t[0], row, strict=True)) for row in t[1:]}
-                for t in tables
-                if len(t[0]) > 1 and t[0][1].startswith(header)
-            ),
-            {},
-        )
+        table = table_titled(tables, header)
+        return {row[0]: dict(zip(table[0], row, strict=True)) for row in table[1:]} if table else {}
 
     improvement = by_env("P(PPS > ")  # the improvement table: PPS against each other method
     holm = by_env("Holm p, ")  # after it: the same p-values, adjusted together
@@ -1391,15 +1400,16 @@ def test_gap_final_and_past_agree_with_the_committed_curves() -> None:
     assert median_texts(counted) == [str(len(past)), f"{past[0]:,}"]
 
 
-def holm_table(results: str, table: str) -> dict[tuple[str, str], float]:
-    """The adjusted p-values of ``results/<results>/<table>``'s Holm table, by (env, method)."""
-    source, tables = results_tables(results, table)
-    holm = next((t for t in tables if len(t[0]) > 1 and t[0][1].startswith("Holm p, ")), None)
+def holm_table(source: Path, tables: list[list[list[str]]]) -> dict[tuple[str, str], float]:
+    """The adjusted p-values of a results file's Holm table, by (env, method).
+
+    ``source`` and ``tables`` as :func:`results_tables` gives them.
+    """
+    holm = table_titled(tables, "Holm p, ")
     assert holm, f"{rel(source)} has no Holm table"
     return {
-        (row[0], head.removeprefix("Holm p, ")): float(cell)
-        for row in holm[1:]
-        for head, cell in zip(holm[0][1:], row[1:], strict=True)
+        (env, title.removeprefix("Holm p, ")): float(cell)
+        for (env, title), cell in table_cells(holm).items()
     }
 
 
@@ -1418,20 +1428,19 @@ def test_holm_paragraphs_say_which_comparisons_stay_below_005() -> None:
     DDPG column to the SAC(D_SAC) one; the Q1 sentence says every adjusted p but the
     Acrobot's against DDPG is the one it quotes for the Acrobot's SAC.
     """
-    returns = holm_table("paper", "returns.md")
+    source, tables = results_tables("paper", "returns.md")
+    returns = holm_table(source, tables)
     assert len(returns) == 16, "the Q2 paragraph says the table has sixteen comparisons"
     below = {key for key, p in returns.items() if p < 0.05}
     assert below == _Q2_HOLM_BELOW, (
         f"returns.md's adjusted p is below 0.05 for {sorted(below)}, the Q2 paragraph of "
         f"docs/reproduction.md names {sorted(_Q2_HOLM_BELOW)}: update it and _Q2_HOLM_BELOW"
     )
-    _, tables = results_tables("paper", "returns.md")
+    improvement = table_titled(tables, "P(PPS > ")
+    assert improvement, f"{rel(source)} has no improvement table"
     chances = {
-        (row[0], head.removeprefix("P(PPS > ").removesuffix(")")): float(m["chance"])
-        for t in tables
-        if len(t[0]) > 1 and t[0][1].startswith("P(PPS > ")
-        for row in t[1:]
-        for head, cell in zip(t[0][1:], row[1:], strict=True)
+        (env, title.removeprefix("P(PPS > ").removesuffix(")")): float(m["chance"])
+        for (env, title), cell in table_cells(improvement).items()
         if (m := _IMPROVEMENT_CELL.fullmatch(cell))
     }
     assert all(chances[key] > 0.5 for key in below), "the paragraph calls each of them a lead"
@@ -1440,7 +1449,7 @@ def test_holm_paragraphs_say_which_comparisons_stay_below_005() -> None:
     )
     car = [p for (env, _), p in returns.items() if env == _CAR]
     assert (returns[(_CAR, "DDPG")], returns[(_CAR, "SAC(D_SAC)")]) == (min(car), max(car))
-    coverage = holm_table("paper", "coverage.md")
+    coverage = holm_table(*results_tables("paper", "coverage.md"))
     others = {p for key, p in coverage.items() if key != (_ACRO, "DDPG")}
     assert others == {coverage[(_ACRO, "SAC")]}, "coverage.md's adjusted p-values differ"
 
@@ -1453,16 +1462,14 @@ def test_noise_table_baseline_column_is_table_1s_seed_0() -> None:
     """
     page = REPO / "docs" / "reproduction.md"
     tables = markdown_tables(section_lines(page, "### Why our DDPG"))
-    noise = next((t for t in tables if len(t[0]) > 1 and t[0][1].startswith("SB3 defaults")), None)
+    noise = table_titled(tables, "SB3 defaults")
     assert noise, f"{rel(page)}: no noise table under '### Why our DDPG'"
     _, coverage = results_tables("paper", "coverage.md")
-    by_seed = {
-        tuple(row[:2]): dict(zip(coverage[1][0], row, strict=True)) for row in coverage[1][1:]
-    }
+    seeds = by_seed(coverage[1])
     for row in noise[1:]:
         m = re.fullmatch(rf"({_NUMBER_TEXT})(?: \({_NUMBER_TEXT}\))?", row[1])
         assert m, f"{rel(page)}: noise table, {row[0]}: {row[1]!r} is no coverage"
-        committed = by_seed[(row[0], "DDPG")]["0"]
+        committed = seeds[(row[0], "DDPG")]["0"]
         assert m[1] == committed, (
             f"{rel(page)}: the noise table's {row[0]} baseline is {m[1]}, Table 1's seed-0 DDPG"
             f" coverage {committed}"
