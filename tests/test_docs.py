@@ -1096,13 +1096,13 @@ QUOTED_MEDIANS = (
         "on the PPS data ends at {}, {}, {}, {}, {}, {}, {}, {}, {} and {} (seeds 0-9), online SAC"
         " at {},"
         " {}, {},"
-        " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {}, {}"
-        " and {} (seeds 1-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
+        " {}, {}, {}, {}, {}, {} and {} (seeds 0-9), SAC(D_SAC) at {}, {}, {}, {}, {}, {}, {}, {},"
+        " {} and {} (seeds 0-9), SAC(D_DDPG) at seed 7, the one DDPG dataset there that reaches"
         " the goal, at {}.",
         (
             *(Final(_ARM, "PPS", seed) for seed in range(10)),
             *(Final(_ARM, "SAC", seed) for seed in range(10)),
-            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in range(1, 10)),
+            *(Final(_ARM, "SAC(D_SAC)", seed) for seed in range(10)),
             Final(_ARM, "SAC(D_DDPG)", 7),
         ),
     ),
