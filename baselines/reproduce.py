@@ -90,14 +90,14 @@ is: its phase, its steps done, the time left at its pace and its last evaluation
 (:mod:`baselines.cell_progress`; the workers report in ``<out>/.progress/``). A collect cell that
 runs always replaces its dataset (``overwrite=True``), so a half-finished earlier attempt does not
 block it. An offline cell whose dataset is not in the local Minari root (a fresh machine: datasets
-live in ``MINARI_DATASETS_PATH``, not in the repository) or has another size re-runs its collect
-cell first. On the same kind of CPU that gives the same dataset: collection is deterministic for
-a seed (PPS is bit-deterministic; SB3 on the CPU with one torch thread is deterministic, as the
+live in ``MINARI_DATASETS_PATH``, not in the repository) or is not the one its collect record
+describes (another size, coverage or digest: another run or another CPU made it) re-runs its collect
+cell first. On the same kind of CPU that gives the same dataset: collection is deterministic for a
+seed (PPS is bit-deterministic; SB3 on the CPU with one torch thread is deterministic, as the
 collect tests check). On another kind of CPU the Acrobot's PPS datasets can differ (JAX and PIQP
-pick code by the CPU's vector instructions); the cell's record is then replaced and a warning
-names both coverages. ``<out>/preset.json`` records the configuration; an out dir that holds
-another configuration of the preset is refused (``--envs``/``--seeds`` may differ: they only add
-cells).
+pick code by the CPU's vector instructions); the cell's record is then replaced and a warning names
+both coverages. ``<out>/preset.json`` records the configuration; an out dir that holds another
+configuration of the preset is refused (``--envs``/``--seeds`` may differ: they only add cells).
 
 Executors: ``local`` runs the cells in a ``ProcessPoolExecutor`` (spawn context; each
 worker sets ``torch.set_num_threads(1)`` and OMP/MKL/OpenBLAS to one thread). ``ray`` runs

@@ -374,7 +374,8 @@ def describe_progress(
     """What a run of ``preset`` (its envs, seeds, collectors) would still do in ``out``.
 
     Per stage: the cells already finished and those to run, with their estimated worker-minutes; for
-    the offline stage also the datasets that are not in the local Minari root, which it re-collects
+    the offline stage also the datasets that are not in the local Minari root as their collect
+    records describe them (absent, or of another size, coverage or digest), which it re-collects
     first (collection is deterministic on one kind of CPU). The wall time is
     :func:`schedule_seconds` of each stage on ``workers``, the stages one after the other, as
     :func:`baselines.reproduce.main` runs them.
@@ -446,7 +447,7 @@ def describe_progress(
             if todo:
                 lines.append(
                     f"  {name:12s} {len(todo)} dataset{'s' * (len(todo) != 1)} not in the "
-                    "local Minari root, "
+                    "local Minari root as recorded, "
                     f"collected again first (~{sum(seconds) / 60:,.0f} worker-minutes)"
                 )
             continue

@@ -341,7 +341,8 @@ def offline_stage(
     if missing:
         say(
             f"offline: {len(missing)} dataset{'s are' if len(missing) != 1 else ' is'} not in "
-            "the local Minari root; "
+            "the local Minari root as "
+            f"{'their records describe them' if len(missing) != 1 else 'its record describes it'}; "
             f"re-running {'their collect cells' if len(missing) != 1 else 'its collect cell'} "
             "first (collection is deterministic on one kind of CPU)"
         )

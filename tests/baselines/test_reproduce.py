@@ -241,8 +241,8 @@ def test_smoke_end_to_end_resume_and_one_cell(tmp_path):
     fourth = _run(out, "--workers", "1", "--no-figures", "--stage", "offline", root=fresh)
     assert fourth.returncode == 0, fourth.stderr
     assert (
-        "offline: 1 dataset is not in the local Minari root; re-running its collect cell first"
-        in fourth.stdout
+        "offline: 1 dataset is not in the local Minari root as its record describes it; "
+        "re-running its collect cell first" in fourth.stdout
     )
     # its record is now another machine's: no estimate at this host's pace for it; the
     # offline cell gets one from the two offline cells the first run made here
@@ -624,7 +624,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     # sac-s1 is collected by the collect stage; sac-s0 is finished but not in the root
     assert text.splitlines()[1:] == [
         f"  collect      3 of 4 cells finished, 1 to run ({minutes(collect[3:])})",
-        "  re-collect   1 dataset not in the local Minari root, collected again first "
+        "  re-collect   1 dataset not in the local Minari root as recorded, collected again first "
         f"({minutes(collect[2:3])})",
         f"  offline      1 of 4 cells finished, 3 to run ({minutes(offline[1:])})",
         f"  remaining    {minutes(collect[2:] + offline[1:])}, "
@@ -637,7 +637,7 @@ def test_describe_progress_counts_finished_cells_and_missing_datasets(
     ]
     # the offline stage alone collects sac-s1 too
     text = describe_progress(preset, out, "offline", 2)
-    assert "  re-collect   2 datasets not in the local Minari root" in text
+    assert "  re-collect   2 datasets not in the local Minari root as recorded," in text
     assert "collect      " not in text.replace("re-collect", "")
     # through the CLI, with the selection's axes; nothing is written
     before = sorted(p.relative_to(out) for p in out.rglob("*"))
