@@ -339,12 +339,13 @@ def offline_stage(
             runnable.append(cell)
     missing = missing_datasets(preset, runnable, out)
     if missing:
+        if len(missing) == 1:
+            words = ("dataset is", "its record describes it", "its collect cell")
+        else:
+            words = ("datasets are", "their records describe them", "their collect cells")
         say(
-            f"offline: {len(missing)} dataset{'s are' if len(missing) != 1 else ' is'} not in "
-            "the local Minari root as "
-            f"{'their records describe them' if len(missing) != 1 else 'its record describes it'}; "
-            f"re-running {'their collect cells' if len(missing) != 1 else 'its collect cell'} "
-            "first (collection is deterministic on one kind of CPU)"
+            f"offline: {len(missing)} {words[0]} not in the local Minari root as {words[1]}; "
+            f"re-running {words[2]} first (collection is deterministic on one kind of CPU)"
         )
         old = {c: read_json(collect_json_path(out, c)) for c in missing}
         sub = StageReport()
