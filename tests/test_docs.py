@@ -765,14 +765,17 @@ def _pair(env: str, method: str) -> tuple[Improvement, Improvement]:
 QUOTED_MEDIANS = (
     _q2_returns(
         "online DDPG and SAC(D_DDPG) on the double integrator (p {} and {}) and on the arm ({}"
-        " and {}) and over every method on the car ({} to {}); its lead over online SAC on the"
-        " double integrator ({}) and its lag behind online SAC on the arm ({}) do not.",
+        " and {}) and over every method on the car ({}, {}, {} and {}); its lead over online"
+        " SAC on the double integrator ({}) and its lag behind online SAC on the arm ({}) do"
+        " not.",
         (
             Holm(_DI, "DDPG"),
             Holm(_DI, "SAC(D_DDPG)"),
             Holm(_ARM, "DDPG"),
             Holm(_ARM, "SAC(D_DDPG)"),
             Holm(_CAR, "DDPG"),
+            Holm(_CAR, "SAC"),
+            Holm(_CAR, "SAC(D_DDPG)"),
             Holm(_CAR, "SAC(D_SAC)"),
             Holm(_DI, "SAC"),
             Holm(_ARM, "SAC"),
@@ -1680,10 +1683,23 @@ def _phrase_groups(page: str, heading: str, pattern: re.Pattern[str], what: str)
 
 @pytest.mark.parametrize("quoted", QUOTED_SEEDS, ids=_id)
 def test_prose_gives_the_seeds_that_have_run(quoted: QuotedSeeds) -> None:
-    """A seed list a sentence gives is what the committed by-seed tables hold."""
+    """A seed list a sentence gives is what the committed by-seed tables hold.
+
+    A sentence that lists only seeds not run yet goes once every seed has run: where
+    all its lists are ``none``, the page must not hold it.
+    """
     pattern = seeds_pattern(quoted.template)
-    got = _phrase_groups(quoted.page, quoted.heading, pattern, quoted.template)
     want = [seed_list_text(s) for s in quoted.lists]
+    if all(s.missing for s in quoted.lists) and set(want) == {"none"}:
+        text = "\n".join(section_lines(REPO / quoted.page, quoted.heading))
+        found = pattern.search(text)
+        assert found is None, (
+            f"{quoted.page}: {quoted.template!r} lists seeds "
+            f"{[' '.join(g.split()) for g in found.groups()]} as not run yet; the results "
+            "tables hold every seed"
+        )
+        return
+    got = _phrase_groups(quoted.page, quoted.heading, pattern, quoted.template)
     assert got == want, (
         f"{quoted.page}: {quoted.template!r} gives {got}, the results tables {want} "
         "(python -m tests.sync_quoted_tables writes them in)"
@@ -1997,8 +2013,32 @@ def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> N
     )
 
 
+def describe_left(path: Path) -> int:
+    """How many cells the ``--describe`` block of ``path`` says are left to run."""
+    block = describe_block(path)
+    left = re.findall(
+        r"^\s*(?:collect|offline)\s+\d+ of \d+ cells finished, (\d+) to run", block.code, re.M
+    )
+    assert len(left) == 2, f"{block.label}: {len(left)} collect/offline progress lines, not 2"
+    return sum(map(int, left))
+
+
+_NOT_RUN_YET = "**Not run yet:**"
+"""How the summary's bullet on the cells left to run begins."""
+
+
 def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
-    """What the summary says is left costs what the ``--describe`` block below says."""
+    """What the summary says is left costs what the ``--describe`` block below says.
+
+    Once the block says no cell is left, the summary has no "Not run yet" bullet.
+    """
+    page = REPO / "docs" / "reproduction.md"
+    if describe_left(page) == 0:
+        summary = "\n".join(section_lines(page, "## Where it stands"))
+        assert _NOT_RUN_YET not in summary, (
+            "the summary still has a 'Not run yet' bullet; the --describe block has no cell left"
+        )
+        return
     template = (
         "(`--describe` below: about {} hours with 2 workers on this machine at its measured "
         "speed, about {} at the pace the finished cells kept, about {} at this machine's "
@@ -2012,10 +2052,19 @@ def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
 
 
 def test_summary_counts_the_indirect_cells_not_run_yet() -> None:
-    """The "Not run yet" line counts the SAC(D_DDPG) and SAC(D_SAC) cells ``returns.md`` lacks."""
+    """The "Not run yet" line counts the SAC(D_DDPG) and SAC(D_SAC) cells ``returns.md`` lacks.
+
+    Where it lacks none, the summary has no such bullet.
+    """
     _, tables = results_tables("paper", "returns.md")
     indirect = ("SAC(D_DDPG)", "SAC(D_SAC)")
     cells = [cell for row in tables[1][1:] if row[1] in indirect for cell in row[2:]]
+    if "-" not in cells:
+        summary = "\n".join(section_lines(REPO / "docs" / "reproduction.md", "## Where it stands"))
+        assert _NOT_RUN_YET not in summary, (
+            "the summary has a 'Not run yet' bullet; returns.md holds every indirect cell"
+        )
+        return
     template = "that is {} of its {} cells"
     got = _phrase_groups(
         "docs/reproduction.md", "## Where it stands", phrase_pattern(template), template
