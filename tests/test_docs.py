@@ -2013,18 +2013,40 @@ def test_baselines_page_quotes_the_speed_of_the_committed_describe_output() -> N
     )
 
 
+_PROGRESS_LINE = re.compile(
+    r"^\s*(?P<stage>collect|offline)\s+(?P<done>\d+) of (?P<cells>\d+) cells finished, "
+    r"(?P<left>\d+) to run",
+    re.M,
+)
+"""A ``--describe`` block's ``collect`` or ``offline`` line: cells finished, of, to run."""
+
+
+def describe_progress(block: Block) -> dict[str, tuple[int, int, int]]:
+    """Each stage's (finished, cells, to run) as a ``--describe`` block's progress lines give."""
+    return {
+        m["stage"]: (int(m["done"]), int(m["cells"]), int(m["left"]))
+        for m in _PROGRESS_LINE.finditer(block.code)
+    }
+
+
 def describe_left(path: Path) -> int:
     """How many cells the ``--describe`` block of ``path`` says are left to run."""
     block = describe_block(path)
-    left = re.findall(
-        r"^\s*(?:collect|offline)\s+\d+ of \d+ cells finished, (\d+) to run", block.code, re.M
+    progress = describe_progress(block)
+    assert len(progress) == 2, (
+        f"{block.label}: {len(progress)} collect/offline progress lines, not 2"
     )
-    assert len(left) == 2, f"{block.label}: {len(left)} collect/offline progress lines, not 2"
-    return sum(map(int, left))
+    return sum(left for _, _, left in progress.values())
 
 
 _NOT_RUN_YET = "**Not run yet:**"
 """How the summary's bullet on the cells left to run begins."""
+
+
+def assert_summary_has_no_not_run_yet_bullet(why: str) -> None:
+    """docs/reproduction.md's summary has no :data:`_NOT_RUN_YET` bullet (``why``: none is left)."""
+    summary = "\n".join(section_lines(REPO / "docs" / "reproduction.md", "## Where it stands"))
+    assert _NOT_RUN_YET not in summary, f"the summary has a 'Not run yet' bullet; {why}"
 
 
 def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
@@ -2032,12 +2054,8 @@ def test_summary_quotes_the_hours_of_the_committed_describe_output() -> None:
 
     Once the block says no cell is left, the summary has no "Not run yet" bullet.
     """
-    page = REPO / "docs" / "reproduction.md"
-    if describe_left(page) == 0:
-        summary = "\n".join(section_lines(page, "## Where it stands"))
-        assert _NOT_RUN_YET not in summary, (
-            "the summary still has a 'Not run yet' bullet; the --describe block has no cell left"
-        )
+    if describe_left(REPO / "docs" / "reproduction.md") == 0:
+        assert_summary_has_no_not_run_yet_bullet("the --describe block has no cell left")
         return
     template = (
         "(`--describe` below: about {} hours with 2 workers on this machine at its measured "
@@ -2060,10 +2078,7 @@ def test_summary_counts_the_indirect_cells_not_run_yet() -> None:
     indirect = ("SAC(D_DDPG)", "SAC(D_SAC)")
     cells = [cell for row in tables[1][1:] if row[1] in indirect for cell in row[2:]]
     if "-" not in cells:
-        summary = "\n".join(section_lines(REPO / "docs" / "reproduction.md", "## Where it stands"))
-        assert _NOT_RUN_YET not in summary, (
-            "the summary has a 'Not run yet' bullet; returns.md holds every indirect cell"
-        )
+        assert_summary_has_no_not_run_yet_bullet("returns.md holds every indirect cell")
         return
     template = "that is {} of its {} cells"
     got = _phrase_groups(
@@ -2085,16 +2100,16 @@ def test_describe_block_counts_the_cells_the_committed_results_hold() -> None:
     from baselines.grid.presets import PRESETS
 
     block = describe_block(REPO / "docs" / "reproduction.md")
+    progress = describe_progress(block)
     preset, out = PRESETS["paper"], REPO / "baselines" / "results" / "paper"
     for stage, cells in (("collect", collect_cells(preset)), ("offline", offline_cells(preset))):
         done = sum(is_finished(out, cell) for cell in cells)
-        shown = re.search(
-            rf"^\s*{stage}\s+(\d+) of (\d+) cells finished, (\d+) to run", block.code, re.M
-        )
+        shown = progress.get(stage)
         assert shown, f"{block.label}: no {stage!r} line"
-        assert [int(g) for g in shown.groups()] == [done, len(cells), len(cells) - done], (
-            f"{block.label} shows {stage} {shown.group(0).split(None, 1)[1]!r}; the committed "
-            f"results hold {done} of {len(cells)} (rerun --describe after the grid run)"
+        assert shown == (done, len(cells), len(cells) - done), (
+            f"{block.label} shows {stage} {shown[0]} of {shown[1]} cells finished, {shown[2]} to "
+            f"run; the committed results hold {done} of {len(cells)} (rerun --describe after "
+            "the grid run)"
         )
     timed = sum(map(len, measured_paces(preset, out).values()))  # what that line counts
     paced = re.search(r"at the pace of the (\d+) finished cells here", block.code)
